@@ -1,14 +1,18 @@
 #!/usr/bin/env bash
-# Pre-trains the default G/S checkpoint on the shared dense real data:
+# Pre-trains the default G/S checkpoint (models/default) on the shared dense real data
 #   montpellier/ minus the held-out validation tile 77055_627760, montpellier_dense/, stbarth/
-# via terraseg-prepare (rotation + thinning augmentation) then terraseg-train,
-# validating every epoch on the held-out Montpellier tile (never trained on).
+# plus two synthetic scenes (terraseg-synth: one aircraft style at 10 pts/m^2, one uav style at
+# 25 pts/m^2; the model is colour-blind, see blind_features in the config), via terraseg-prepare
+# (rotation + thinning augmentation) then terraseg-train, validating every epoch on the held-out
+# Montpellier tile (never trained on). The best epoch by validation weighted F1 is the result.
 #
 #   bash experiments/pretrain.sh [OUT]     (default OUT = experiments/out/pretrain)
 # Env: BIN (default build/bin), REAL (default ../shared/data/real),
-#      CONFIG (default experiments/pretrain.yaml), EPOCHS (override), THREADS (default 1: on a loaded
-#      2-core machine one torch thread avoids OpenMP barrier stalls),
+#      CONFIG (default experiments/pretrain.yaml; experiments/pretrain_unet3d.yaml = the dense 3D
+#      baseline of experiments/compare_arch.sh), EPOCHS (override), THREADS (default 1: with two
+#      runs side by side on the 2-core machine, one torch thread each),
 #      PREPARE_ONLY=1 to stop after the tile stores, INSTALL=1 to copy OUT/run/best to models/default.
+# Interrupted? Run it again: finished tile stores are kept and training --resumes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${BIN:-build/bin}
@@ -20,11 +24,12 @@ mkdir -p "$OUT"
 start=$(date +%s)
 
 # 1. Tile stores. Each place is its own scene (its own tiling and DTM).
-#    Training copies: 4 rotations (0/90/180/270 deg about the scene centre: the
+#    Real training copies: 4 rotations (0/90/180/270 deg about the scene centre: the
 #    grid is re-voxelized, so these are not just index permutations) and
 #    point-level thinning of 40% of the copies down to 3% of the points
-#    (density augmentation with features recomputed).
-AUG=(--set rotations=4 --set thin_probability=0.4 --set thin_keep_min=0.03)
+#    (density augmentation with features recomputed). Synthetic scenes: 1 rotation
+#    (they are larger; 72 of 389 tiles).
+AUG=(--set thin_probability=0.4 --set thin_keep_min=0.03)
 train_mtp=()
 for f in "$REAL"/montpellier/*.las; do
   [[ "$(basename "$f" .las)" == "$VAL_TILE" ]] || train_mtp+=("$f")
@@ -34,16 +39,21 @@ prep() {
   local out=$1 opts=$2; shift 2
   [[ -s "$out" ]] || "$BIN/terraseg-prepare" "$@" --output "$out" --quiet $opts > "$out.txt"
 }
-prep "$OUT/train_montpellier.h5" "${AUG[*]}" "${train_mtp[@]}"
+prep "$OUT/train_montpellier.h5" "--set rotations=4 ${AUG[*]}" "${train_mtp[@]}"
 for f in "$REAL"/montpellier_dense/*.las; do
-  prep "$OUT/train_dense_$(basename "$f" .las).h5" "${AUG[*]}" "$f"
+  prep "$OUT/train_dense_$(basename "$f" .las).h5" "--set rotations=4 ${AUG[*]}" "$f"
 done
-prep "$OUT/train_stbarth.h5" "${AUG[*]}" "$REAL/stbarth/stbarth_100m.las"
+prep "$OUT/train_stbarth.h5" "--set rotations=4 ${AUG[*]}" "$REAL/stbarth/stbarth_100m.las"
+[[ -s "$OUT/synth_air.las" ]] || "$BIN/terraseg-synth" --quiet --seed 101 --style aircraft --size-m 160 -o "$OUT/synth_air.las"
+[[ -s "$OUT/synth_uav.las" ]] || "$BIN/terraseg-synth" --quiet --seed 102 --style uav --size-m 160 \
+  --set density_uav=25 -o "$OUT/synth_uav.las"
+prep "$OUT/train_synth_air.h5" "--set rotations=1 ${AUG[*]}" "$OUT/synth_air.las"
+prep "$OUT/train_synth_uav.h5" "--set rotations=1 ${AUG[*]} --set seed=2" "$OUT/synth_uav.las"
 prep "$OUT/val_montpellier_$VAL_TILE.h5" "--set rotations=1" "$REAL/montpellier/$VAL_TILE.las"
 echo "prepare: $(( $(date +%s) - start )) s"
 [[ "${PREPARE_ONLY:-0}" == 1 ]] && exit 0
 
-# 2. Training (config: configs/train.yaml; best checkpoint by validation weighted F1).
+# 2. Training (every option not in CONFIG: configs/train.yaml defaults).
 data=()
 for f in "$OUT"/train_*.h5; do data+=(--data "$f"); done
 extra=()
@@ -53,25 +63,12 @@ resume=()
 t0=$(date +%s)
 "$BIN/terraseg-train" "${data[@]}" --val "$OUT/val_montpellier_$VAL_TILE.h5" --output "$OUT/run" \
   --config "${CONFIG:-experiments/pretrain.yaml}" --set "threads=$THREADS" "${extra[@]}" "${resume[@]}"
-echo "train phase 1: $(( $(date +%s) - t0 )) s"
-
-# 3. Phase 2: continue from phase 1's best with more tiles per epoch, lower lr.
-resume=()
-[[ -f "$OUT/run2/last/trainer_state.yaml" ]] && resume=(--resume)
-init=(--init "$OUT/run/best")
-[[ ${#resume[@]} -gt 0 ]] && init=()
-t0=$(date +%s)
-"$BIN/terraseg-train" "${data[@]}" --val "$OUT/val_montpellier_$VAL_TILE.h5" --output "$OUT/run2" \
-  "${init[@]}" --config "${CONFIG2:-experiments/pretrain2.yaml}" --set "threads=$THREADS" "${resume[@]}"
-echo "train phase 2: $(( $(date +%s) - t0 )) s"
-# The better of the two phases' best checkpoints (validation weighted F1) is the result.
+echo "train: $(( $(date +%s) - t0 )) s"
 wf1() { awk '/^val_weighted_f1:/ {print $2}' "$1/model.yaml"; }
-best="$OUT/run/best"
-if awk -v a="$(wf1 "$OUT/run2/best")" -v b="$(wf1 "$OUT/run/best")" 'BEGIN {exit !(a > b)}'; then best="$OUT/run2/best"; fi
-echo "result: $best (validation weighted F1 $(wf1 "$best"))"
-echo "logs: $OUT/run/log.csv $OUT/run2/log.csv  curves: $OUT/run/curves.png $OUT/run2/curves.png"
+echo "result: $OUT/run/best (validation weighted F1 $(wf1 "$OUT/run/best"))"
+echo "log: $OUT/run/log.csv  curves: $OUT/run/curves.png"
 if [[ "${INSTALL:-0}" == 1 ]]; then
-  rm -rf models/default.tmp && cp -r "$best" models/default.tmp
+  rm -rf models/default.tmp && cp -r "$OUT/run/best" models/default.tmp
   rm -rf models/default && mv models/default.tmp models/default
   echo "installed models/default"
 fi

@@ -1,9 +1,16 @@
-# Bounded-time pre-training settings used by experiments/pretrain.sh (the CPU
-# is shared: ~16 epochs of 60 tiles each). Every other option: configs/train.yaml defaults.
-epochs: 16
-max_tiles_per_epoch: 60
+# Pre-training settings of experiments/pretrain.sh (the shipped models/default):
+# the 2.5D pillar U-Net with the height-resolved gather (z_out 4), colour-blind,
+# 48 epochs of 180 tiles (~45 min with one torch thread on the 2-core machine).
+# Every other option: configs/train.yaml defaults.
+epochs: 48
+max_tiles_per_epoch: 180
 batch_size: 6
 lr: 0.003
 lr_schedule: "cosine"
 threads: 1
 seed: 1
+blind_features: [r, g, b, has_colour]
+ground_net:
+  z_out: 4
+split_net:
+  z_out: 4

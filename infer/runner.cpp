@@ -234,7 +234,7 @@ InferReport run_inference(const std::string& input, const std::string& output, c
       double ta = thread_cpu();
       std::vector<const VoxelTile*> ptrs;
       for (const auto& v : vts) ptrs.push_back(&v);
-      std::vector<TilePrediction> preds = model.predict(ptrs);
+      std::vector<TilePrediction> preds = model.predict(ptrs, cfg.tta);
       s_model += thread_cpu() - ta;
       PostprocessReport prep;
       uint64_t nvox = 0;

@@ -37,6 +37,7 @@ struct InferConfig {
   int bucket_buffer_mb = 64;        // write buffer of the tile buckets
   std::string temp_dir;             // "" = the output's folder
   int batch_tiles = 4;              // tiles per forward pass of G and S (per worker)
+  int tta = 1;                      // test-time augmentation: grid symmetries averaged (Hierarchy::predict)
   int tile_xy = 0;                  // 0: the checkpoint's tile core (voxels per side)
   int halo = -1;                    // -1: the checkpoint's halo (voxels)
   int min_tile_points = 1;          // tiles owning fewer points are still processed (context from halo)
@@ -56,6 +57,10 @@ struct InferConfig {
     v("batch_tiles", batch_tiles,
       "tiles per forward pass of G and S in each worker (batching cuts model time ~30%; memory grows with it)",
       config::in_range<int>(1, 64));
+    v("tta", tta,
+      "test-time augmentation: average the probabilities over this many symmetries of the tile grid (1 = off, "
+      "2 = + mirror, 4 = + both mirrors, 8 = + x/y swapped); costs that many forward passes",
+      config::in_range<int>(1, 8));
     v("tile_xy", tile_xy,
       "tile core in voxels per side at inference (0 = the checkpoint's); larger tiles mean less halo overhead, "
       "the networks are fully convolutional (must stay a multiple of 2^depth)",

@@ -301,7 +301,37 @@ TilePrediction Hierarchy::predict(const VoxelTile& tile) const {
   return predict(std::vector<const VoxelTile*>{&tile}).front();
 }
 
-std::vector<TilePrediction> Hierarchy::predict(const std::vector<const VoxelTile*>& tiles) const {
+namespace {
+// The batch with its x/y grid mapped by symmetry k of the square (bit 0 mirror x,
+// bit 1 mirror y, bit 2 swap x and y). Voxel features are orientation-free
+// (heights, counts, covariance eigen-features, colour), so only the columns move.
+net::Batch grid_symmetry(const net::Batch& b, int k) {
+  if (k == 0) return b;
+  net::Batch t = b;
+  const int64_t plane = b.nx * b.ny;
+  auto bi = torch::div(b.col, plane, "floor");
+  auto r = b.col - bi * plane;
+  auto x = torch::div(r, b.ny, "floor");
+  auto y = r - x * b.ny;
+  if (k & 1) x = (b.nx - 1) - x;
+  if (k & 2) y = (b.ny - 1) - y;
+  if (k & 4) std::swap(x, y);
+  t.col = bi * plane + x * b.ny + y;
+  return t;
+}
+
+// Mean softmax of `net` over the symmetries `ks` of batch b.
+torch::Tensor mean_softmax(net::SegNet& net, const net::Batch& b, const std::vector<int>& ks) {
+  torch::Tensor acc;
+  for (int k : ks) {
+    auto p = torch::softmax(net->forward(grid_symmetry(b, k)), 1);
+    acc = acc.defined() ? acc + p : p;
+  }
+  return ks.size() > 1 ? (acc / static_cast<double>(ks.size())).contiguous() : acc.contiguous();
+}
+}  // namespace
+
+std::vector<TilePrediction> Hierarchy::predict(const std::vector<const VoxelTile*>& tiles, int tta) const {
   std::vector<TilePrediction> out(tiles.size());
   std::vector<const VoxelTile*> nonempty;
   std::vector<size_t> where;
@@ -315,10 +345,14 @@ std::vector<TilePrediction> Hierarchy::predict(const std::vector<const VoxelTile
   const auto& meta = impl_->meta;
   net::Batch b = net::make_batch(nonempty, meta);
   const int64_t N = b.feats.size(0);
-  auto pg = torch::softmax(impl_->ground->forward(b), 1).contiguous();
+  if (tta < 1 || tta > 8) throw Error("model", "test-time augmentation count must be 1 to 8, got " + std::to_string(tta));
+  std::vector<int> ks;
+  for (int k = 0; k < tta; ++k)
+    if (!(k & 4) || b.nx == b.ny) ks.push_back(k);
+  auto pg = mean_softmax(impl_->ground, b, ks);
   torch::Tensor ps;
   if (meta.split_input == "all") {
-    ps = torch::softmax(impl_->split->forward(b), 1).contiguous();
+    ps = mean_softmax(impl_->split, b, ks);
   } else {
     ps = torch::full({N, 2}, 0.5f);
     auto ng = (pg.select(1, 1) > pg.select(1, 0)).to(torch::kUInt8).contiguous();
@@ -332,7 +366,7 @@ std::vector<TilePrediction> Hierarchy::predict(const std::vector<const VoxelTile
     }
     if (!gidx.empty()) {
       net::Batch bs = net::make_batch(nonempty, meta, &masks);
-      auto sub = torch::softmax(impl_->split->forward(bs), 1);
+      auto sub = mean_softmax(impl_->split, bs, ks);
       auto idx = torch::from_blob(gidx.data(), {static_cast<int64_t>(gidx.size())}, torch::kInt64).clone();
       ps.index_copy_(0, idx, sub);
     }

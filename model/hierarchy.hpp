@@ -43,7 +43,11 @@ class Hierarchy {
   // Thread-safe (networks are in eval mode, no autograd).
   TilePrediction predict(const VoxelTile& tile) const;
   // Several tiles of equal nx/ny in one forward pass each for G and S.
-  std::vector<TilePrediction> predict(const std::vector<const VoxelTile*>& tiles) const;
+  // tta > 1: test-time augmentation, probabilities averaged over the first `tta`
+  // of the 8 symmetries of the square x/y grid (1 = as is, 2 = + mirror in x,
+  // 4 = + mirror in y and both, 8 = + the four with x and y swapped; the swapped
+  // ones need nx == ny and are skipped otherwise). Costs tta forward passes.
+  std::vector<TilePrediction> predict(const std::vector<const VoxelTile*>& tiles, int tta = 1) const;
 
   const CheckpointMeta& meta() const;
   CheckpointMeta& meta();

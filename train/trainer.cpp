@@ -265,6 +265,12 @@ TrainSummary train(TrainData data, const TrainConfig& cfg, const TrainRequest& r
     meta.voxel = data.voxel;
     meta.class_map = data.class_map;
     meta.norm = FeatureNorm::fit(data.train);
+    for (const auto& name : cfg.blind_features) {
+      auto it = std::find(meta.norm.names.begin(), meta.norm.names.end(), name);
+      if (it == meta.norm.names.end())
+        throw Error("training config", "blind_features names '" + name + "', which the tile store does not have");
+      meta.norm.std[static_cast<size_t>(it - meta.norm.names.begin())] = 0.0f;
+    }
     meta.split_input = cfg.split_input;
     meta.height_scale = cfg.height_scale;
     h = std::make_unique<Hierarchy>(std::move(meta), static_cast<uint64_t>(cfg.seed));

@@ -41,6 +41,7 @@ struct TrainConfig {
   int max_tiles_per_epoch = 0;
   bool use_rotated_tiles = true;
   double height_scale = 10.0;
+  std::vector<std::string> blind_features;
   NetConfig ground_net, split_net;
   AugmentConfig augment;
 
@@ -71,6 +72,9 @@ struct TrainConfig {
     v("use_rotated_tiles", use_rotated_tiles, "train also on the rotated copies terraseg-prepare wrote");
     v("height_scale", height_scale, "metres per unit of the network's height channel (z * voxel_size / height_scale)",
       config::in_range<double>(0.01, 1000.0));
+    v("blind_features", blind_features,
+      "tile features the networks never see (fed as 0, like a feature constant over the training data), e.g. "
+      "[r, g, b, has_colour] for a colour-blind model trained on coloured synthetic data; names from the tile store");
     v.section("ground_net", ground_net, "architecture of model G (ground vs non-ground)");
     v.section("split_net", split_net, "architecture of model S (building vs tree on non-ground voxels)");
     v.section("augment", augment, "on-the-fly augmentation of training tiles");

@@ -137,6 +137,50 @@ TEST(Hierarchy, NongroundSplitInputUsesOnlyGroundFreeVoxels) {
   }
 }
 
+namespace {
+// The tile with its x/y grid mirrored in x (and optionally x and y swapped).
+VoxelTile mirrored(VoxelTile t, bool swap_xy) {
+  for (auto& c : t.coords) {
+    c[0] = static_cast<int16_t>(t.nx - 1 - c[0]);
+    if (swap_xy) std::swap(c[0], c[1]);
+  }
+  if (swap_xy) std::swap(t.nx, t.ny);
+  return t;
+}
+float max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
+  float d = 0;
+  for (size_t i = 0; i < a.size(); ++i) d = std::max(d, std::abs(a[i] - b[i]));
+  return d;
+}
+}  // namespace
+
+TEST(Hierarchy, TestTimeAugmentationIsInvariantToTheAveragedSymmetries) {
+  set_model_threads(1);
+  auto tiles = test::synth_tiles(1, 8);
+  ASSERT_EQ(tiles[0].nx, tiles[0].ny);
+  for (const char* arch : {"pillar2d", "pillar2d_zout", "unet3d"}) {
+    Hierarchy h(small_meta(tiles, arch), 5);
+    const VoxelTile& t = tiles[0];
+    const VoxelTile m = mirrored(t, false), ms = mirrored(t, true);
+    // Without augmentation a mirrored tile gets other probabilities (the nets are not symmetric) ...
+    EXPECT_GT(max_abs_diff(h.predict(t).probs, h.predict(m).probs), 1e-4f) << arch;
+    // ... with the mirror averaged in, the same ones, voxel for voxel.
+    auto p2 = h.predict({&t}, 2).front(), m2 = h.predict({&m}, 2).front();
+    ASSERT_EQ(p2.probs.size(), 3 * t.num_voxels());
+    EXPECT_LT(max_abs_diff(p2.probs, m2.probs), 1e-5f) << arch;
+    EXPECT_GT(max_abs_diff(p2.probs, h.predict(t).probs), 1e-4f) << arch;
+    // All 8 symmetries: invariant to mirror + swap as well; 4 are not.
+    auto p8 = h.predict({&t}, 8).front(), s8 = h.predict({&ms}, 8).front();
+    EXPECT_LT(max_abs_diff(p8.probs, s8.probs), 1e-5f) << arch;
+    EXPECT_GT(max_abs_diff(h.predict({&t}, 4).front().probs, h.predict({&ms}, 4).front().probs), 1e-4f) << arch;
+    for (size_t i = 0; i < p8.labels.size(); ++i)
+      EXPECT_NEAR(p8.probs[3 * i] + p8.probs[3 * i + 1] + p8.probs[3 * i + 2], 1.0f, 1e-5f);
+  }
+  Hierarchy h(small_meta(tiles), 5);
+  EXPECT_THROW(h.predict({&tiles[0]}, 0), Error);
+  EXPECT_THROW(h.predict({&tiles[0]}, 9), Error);
+}
+
 TEST(FeatureNorm, FitsMeanAndStdAndReordersByName) {
   auto tiles = test::synth_tiles(2, 8);
   FeatureNorm n = FeatureNorm::fit(tiles);

@@ -157,6 +157,47 @@ TEST(Trainer, Unet3dVariantTrains) {
   EXPECT_EQ(h.meta().ground_net.arch, "unet3d");
 }
 
+TEST(Trainer, BlindFeaturesAreNeverSeen) {
+  test::TempDir tmp;
+  TrainRequest r;
+  r.output = tmp.file("blind");
+  TrainConfig cfg = tiny_config(1);
+  cfg.blind_features = {"hag", "linearity"};
+  TrainData data = tiny_data(4, 2);
+  VoxelTile probe = data.val[0];
+  const FeatureNorm plain = FeatureNorm::fit(data.train);
+  train(std::move(data), cfg, r);
+  Hierarchy h = Hierarchy::load(r.output + "/best");
+  const auto& names = h.meta().norm.names;
+  std::vector<size_t> blind;
+  for (size_t j = 0; j < names.size(); ++j) {
+    const bool is_blind = names[j] == "hag" || names[j] == "linearity";
+    EXPECT_EQ(h.meta().norm.std[j], is_blind ? 0.0f : plain.std[j]) << names[j];
+    if (is_blind) EXPECT_GT(plain.std[j], 0.0f) << names[j] << " varies in the training data";
+    if (is_blind) blind.push_back(j);
+  }
+  ASSERT_EQ(blind.size(), 2u);
+  // Scrambling the blind features leaves every probability as it was; another feature does not.
+  VoxelTile scrambled = probe, other = probe;
+  const size_t c = probe.num_features();
+  for (size_t i = 0; i < probe.num_voxels(); ++i) {
+    for (size_t j : blind) scrambled.features[i * c + j] = float(i % 7) * 3.0f;
+    other.features[i * c + 1] += float(i % 5);
+  }
+  EXPECT_EQ(h.predict(probe).probs, h.predict(scrambled).probs);
+  EXPECT_NE(h.predict(probe).probs, h.predict(other).probs);
+
+  cfg.blind_features = {"no_such_feature"};
+  TrainRequest r2;
+  r2.output = tmp.file("bad");
+  try {
+    train(tiny_data(4, 2), cfg, r2);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no_such_feature"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Augment, QuarterTurnsComposeToIdentityAndKeepLabels) {
   VoxelTile t = test::synth_tiles(1, 5)[0];
   VoxelTile r = t;
