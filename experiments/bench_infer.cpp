@@ -78,6 +78,7 @@ struct Variant {
   bool gc, crf, clean;
   double crf_scale = 1.0;  // multiplies the CRF kernel weights
   bool floating = true;
+  int tta = 1;  // test-time augmentation (InferConfig::tta)
 };
 
 int ablation(const std::string& ckpt, int threads, const std::vector<std::string>& files) {
@@ -90,7 +91,8 @@ int ablation(const std::string& ckpt, int threads, const std::vector<std::string
                                      {"building_clean", false, false, true},
                                      {"ground_cc+crf", true, true, false},
                                      {"ground_cc+building_clean (default)", true, false, true},
-                                     {"all", true, true, true}};
+                                     {"all", true, true, true},
+                                     {"default + tta 4 (mirrors averaged)", true, false, true, 1.0, true, 4}};
   const std::string tmp = tmp_dir();
   std::printf("| variant | ground F1 | building F1 | tree F1 | weighted F1 | accuracy | seconds |\n");
   std::printf("|---|---|---|---|---|---|---|\n");
@@ -104,6 +106,7 @@ int ablation(const std::string& ckpt, int threads, const std::vector<std::string
     cfg.post.ground_components.floating = v.floating;
     cfg.post.crf.w_appearance *= v.crf_scale;
     cfg.post.crf.w_smooth *= v.crf_scale;
+    cfg.tta = v.tta;
     auto t0 = clk::now();
     bool any_rgb = false;
     for (const auto& f : files) {

@@ -201,7 +201,9 @@ void ground_components(const PointCloud& cloud, PointLabels& pl, const GroundCom
           if (!keep[k]) continue;
           const auto& p = cloud.xyz[ground[k]];
           const float s = opened[cidx(p)];
-          if (std::isfinite(s) && p.z() - s > cfg.max_height) {
+          const bool unsure = pl.p_ground.empty() || cfg.floating_p_max >= 1.0 ||
+                              pl.p_ground[ground[k]] < cfg.floating_p_max;
+          if (std::isfinite(s) && p.z() - s > cfg.max_height && unsure) {
             keep[k] = 0;
             moved.push_back(ground[k]);
             ++rep.ground_floating;

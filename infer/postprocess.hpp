@@ -49,6 +49,7 @@ struct GroundComponentsConfig {
   // {2, 1, 0.5, 0.3, 0.2} (experiments/RESULTS.md, ## Inference); catches low
   // vegetation that model G calls ground.
   double max_height = 0.5;         // metres above the surface beyond which a ground point floats
+  double floating_p_max = 1.0;     // only ground points with P(ground) below this can float (1 = all)
   std::string s_decision = "model";  // "model" (model S output of the point's voxel) or "nearest"
   // Below this point density (all points per m² of occupied 5 m cells, measured per tile) the
   // connectivity cell grows with the point spacing (x sqrt(ref / density)) and min_points shrinks
@@ -77,6 +78,10 @@ struct GroundComponentsConfig {
       config::in_range<double>(0.0, 1000.0));
     v("max_height", max_height, "metres: a ground point higher than this above the surface floats",
       config::in_range<double>(0.0, 1000.0));
+    v("floating_p_max", floating_p_max,
+      "only ground points that model G calls ground with P(ground) below this can float (1 = every ground point; "
+      "lower keeps confident ground on rough terrain)",
+      config::in_range<double>(0.0, 1.0));
     v("s_decision", s_decision,
       "building/tree for relabelled points: 'model' = model S's output for the point's voxel (S runs on every "
       "voxel), 'nearest' = label of the nearest non-ground point",
