@@ -30,13 +30,15 @@ struct Points {
   std::vector<uint8_t> cls;
   std::vector<std::array<uint16_t, 3>> rgb;
   std::vector<uint8_t> has_rgb;
+  std::vector<uint8_t> ret;  // return_bits() per point (0 without return information)
   std::vector<uint64_t> gidx;
   size_t size() const { return x.size(); }
   void clear() {
-    x.clear(), y.clear(), z.clear(), cls.clear(), rgb.clear(), has_rgb.clear(), gidx.clear();
+    x.clear(), y.clear(), z.clear(), cls.clear(), rgb.clear(), has_rgb.clear(), ret.clear(), gidx.clear();
   }
   void reserve(size_t n) {
-    x.reserve(n), y.reserve(n), z.reserve(n), cls.reserve(n), rgb.reserve(n), has_rgb.reserve(n), gidx.reserve(n);
+    x.reserve(n), y.reserve(n), z.reserve(n), cls.reserve(n), rgb.reserve(n), has_rgb.reserve(n), ret.reserve(n),
+        gidx.reserve(n);
   }
 };
 
@@ -114,6 +116,7 @@ class Scene {
         memory_.cls.insert(memory_.cls.end(), k.cls.begin(), k.cls.end());
         memory_.rgb.insert(memory_.rgb.end(), k.rgb.begin(), k.rgb.end());
         memory_.has_rgb.insert(memory_.has_rgb.end(), k.has_rgb.begin(), k.has_rgb.end());
+        memory_.ret.insert(memory_.ret.end(), k.ret.begin(), k.ret.end());
         memory_.gidx.insert(memory_.gidx.end(), k.gidx.begin(), k.gidx.end());
         k = Points();
       }
@@ -155,7 +158,8 @@ class Scene {
     size_t n = chunk.size();
     size_t base = p.size();
     p.x.resize(base + n), p.y.resize(base + n), p.z.resize(base + n), p.cls.resize(base + n);
-    p.rgb.resize(base + n), p.has_rgb.resize(base + n), p.gidx.resize(base + n);
+    p.rgb.resize(base + n), p.has_rgb.resize(base + n), p.ret.resize(base + n), p.gidx.resize(base + n);
+    const bool returns = chunk.number_of_returns.size() == n && chunk.return_number.size() == n;
     uint64_t g0 = raw_colour ? fi.first_index + fi.count - n : first;
     for (size_t i = 0; i < n; ++i) {
       const auto& q = chunk.xyz[i];
@@ -173,6 +177,7 @@ class Scene {
         p.rgb[base + i] = c;
         p.has_rgb[base + i] = fi.colour;
       }
+      p.ret[base + i] = returns ? return_bits(chunk.return_number[i], chunk.number_of_returns[i]) : uint8_t(0);
       p.gidx[base + i] = g0 + i;
     }
   }
@@ -302,6 +307,7 @@ PrepareStats prepare_tiles(const std::vector<std::string>& inputs, const std::st
           if (ry < ylo || ry >= yhi) continue;
           band.x.push_back(rx), band.y.push_back(ry), band.z.push_back(p.z[i]), band.cls.push_back(p.cls[i]);
           band.rgb.push_back(p.rgb[i]), band.has_rgb.push_back(p.has_rgb[i]), band.gidx.push_back(p.gidx[i]);
+          band.ret.push_back(p.ret[i]);
         }
         seen += p.size();
       });
@@ -343,7 +349,7 @@ PrepareStats prepare_tiles(const std::vector<std::string>& inputs, const std::st
           const uint64_t thin_salt = mix64(uint64_t(cfg.seed) ^ (uint64_t(f.index) << 56));
           Eigen::Vector2d cm = tl.core_min(ix, iy);
           std::vector<float> x, y, z;
-          std::vector<uint8_t> cls, core;
+          std::vector<uint8_t> cls, core, ret;
           std::vector<std::array<uint16_t, 3>> rgb;
           x.reserve(mem.size()), y.reserve(mem.size()), z.reserve(mem.size()), cls.reserve(mem.size());
           bool colour = false;
@@ -356,6 +362,7 @@ PrepareStats prepare_tiles(const std::vector<std::string>& inputs, const std::st
             cls.push_back(band.cls[i]);
             core.push_back(is_core[k][j]);
             rgb.push_back(band.rgb[i]);
+            ret.push_back(band.ret[i]);
             colour |= band.has_rgb[i] != 0;
           }
           int64_t kept_core = 0;
@@ -366,6 +373,7 @@ PrepareStats prepare_tiles(const std::vector<std::string>& inputs, const std::st
           tp.x = x.data(), tp.y = y.data(), tp.z = z.data(), tp.cls = cls.data();
           tp.rgb = colour ? rgb.data() : nullptr;
           tp.rgb_scale = 1.0 / 65535.0;
+          tp.returns = ret.data();
           std::vector<int32_t> pv;
           VoxelTile t = voxelize_points(tp, vc, cm, scene.z_ref(), &pv);
           t.tile_ix = ix, t.tile_iy = iy, t.rotation = f.index, t.rotation_deg = f.deg, t.scene_centre = centre;

@@ -28,6 +28,9 @@ enum Feat {
   fG,
   fB,
   fHasColour,
+  fMultiReturn,
+  fNotLast,
+  fHasReturns,
   kNumFeat
 };
 
@@ -37,6 +40,7 @@ struct Acc {
   float sxx = 0, sxy = 0, sxz = 0, syy = 0, syz = 0, szz = 0;
   float r = 0, g = 0, b = 0;
   uint32_t votes[3] = {0, 0, 0};
+  uint32_t multi = 0, not_last = 0;  // points that are one of several returns / not the last one
 };
 
 // 1D sliding min/max (van Herk style would be O(n); windows here are tiny, so direct).
@@ -160,7 +164,7 @@ const std::vector<std::string>& voxel_feature_names() {
   static const std::vector<std::string> names = {
       "occupancy", "count",      "z_rel",     "hag",        "z_tile",      "z_in_voxel",
       "linearity", "planarity",  "sphericity", "verticality", "roughness",  "depth",
-      "r",         "g",          "b",          "has_colour"};
+      "r",         "g",          "b",          "has_colour", "multi_return", "not_last_return", "has_returns"};
   return names;
 }
 
@@ -208,6 +212,12 @@ VoxelTile voxelize_points(const TilePoints& pts, const VoxelConfig& cfg, const E
   t.feature_names = voxel_feature_names();
   const bool labelled = pts.cls != nullptr;
   const bool colour = pts.rgb != nullptr;
+  // Return information counts only where some point of the tile is one of several
+  // returns: single-return captures (photogrammetry, meshes, some LiDAR exports)
+  // read as "no return information", not as "nothing is penetrable".
+  bool returns = false;
+  if (pts.returns)
+    for (size_t i = 0; i < pts.n && !returns; ++i) returns = (pts.returns[i] & kMultiReturn) != 0;
 
   // 1. Column of every point (relative to the extent corner), and points inside the extent.
   std::vector<int32_t> col(pts.n);
@@ -272,6 +282,10 @@ VoxelTile voxelize_points(const TilePoints& pts, const VoxelConfig& cfg, const E
     a.sxx += lx * lx, a.sxy += lx * ly, a.sxz += lx * lz, a.syy += ly * ly, a.syz += ly * lz, a.szz += lz * lz;
     if (colour) a.r += pts.rgb[i][0], a.g += pts.rgb[i][1], a.b += pts.rgb[i][2];
     if (labelled && pts.cls[i] < 3) a.votes[pts.cls[i]]++;
+    if (returns) {
+      a.multi += (pts.returns[i] & kMultiReturn) != 0;
+      a.not_last += (pts.returns[i] & kNotLastReturn) != 0;
+    }
   }
 
   // 4. Deterministic voxel order (x, y, z), independent of the point order.
@@ -415,6 +429,11 @@ VoxelTile voxelize_points(const TilePoints& pts, const VoxelConfig& cfg, const E
       f[fB] = clampf(a.b * s, 0.f, 1.f);
       f[fHasColour] = 1.f;
     }
+    if (returns) {
+      f[fMultiReturn] = float(a.multi) / float(a.n);
+      f[fNotLast] = float(a.not_last) / float(a.n);
+      f[fHasReturns] = 1.f;
+    }
     t.point_count[v] = a.n;
     if (labelled) {
       uint8_t best = kIgnore;
@@ -432,7 +451,7 @@ namespace {
 struct CloudView {
   double mx = 1, mz = 1;
   std::array<uint8_t, 256> lut{};
-  bool labelled = false, colour = false;
+  bool labelled = false, colour = false, returns = false;
   double rgb_scale = 1.0 / 65535.0;
 };
 CloudView make_view(const PointCloud& cloud, const ClassMap* class_map) {
@@ -442,6 +461,7 @@ CloudView make_view(const PointCloud& cloud, const ClassMap* class_map) {
   cv.labelled = class_map && cloud.has_classification();
   if (cv.labelled) cv.lut = class_map->make_lut();
   cv.colour = cloud.rgb_nonzero();
+  cv.returns = cloud.number_of_returns.size() == cloud.size() && cloud.return_number.size() == cloud.size();
   if (cv.colour) {
     uint16_t mx = 0;
     for (const auto& c : cloud.rgb) mx = std::max({mx, c[0], c[1], c[2]});
@@ -456,8 +476,10 @@ VoxelTile voxelize_indices(const PointCloud& cloud, const CloudView& cv, const s
   std::vector<float> x(n), y(n), z(n);
   std::vector<uint8_t> cls;
   std::vector<std::array<uint16_t, 3>> rgb;
+  std::vector<uint8_t> ret;
   if (cv.labelled) cls.resize(n);
   if (cv.colour) rgb.resize(n);
+  if (cv.returns) ret.resize(n);
   const double ox = cloud.origin.x(), oy = cloud.origin.y();
   for (size_t k = 0; k < n; ++k) {
     size_t i = idx ? (*idx)[k] : k;
@@ -467,6 +489,7 @@ VoxelTile voxelize_indices(const PointCloud& cloud, const CloudView& cv, const s
     z[k] = float(p.z() * cv.mz);
     if (cv.labelled) cls[k] = cv.lut[cloud.classification[i]];
     if (cv.colour) rgb[k] = cloud.rgb[i];
+    if (cv.returns) ret[k] = return_bits(cloud.return_number[i], cloud.number_of_returns[i]);
   }
   TilePoints tp;
   tp.n = n;
@@ -474,6 +497,7 @@ VoxelTile voxelize_indices(const PointCloud& cloud, const CloudView& cv, const s
   tp.cls = cv.labelled ? cls.data() : nullptr;
   tp.rgb = cv.colour ? rgb.data() : nullptr;
   tp.rgb_scale = cv.rgb_scale;
+  tp.returns = cv.returns ? ret.data() : nullptr;
   return voxelize_points(tp, cfg, core_min, cloud.origin.z() * cv.mz, pv);
 }
 }  // namespace

@@ -38,7 +38,12 @@
 // neighbourhood built from per-voxel moment sums, each occupied voxel
 // weighted equally so density does not matter), depth (metres below the top
 // of the voxel's column / 10, clamped), r, g, b (mean colour 0..1) and
-// has_colour (1 where the cloud has non-zero RGB; colour 0 otherwise).
+// has_colour (1 where the cloud has non-zero RGB; colour 0 otherwise),
+// multi_return (fraction of the voxel's points that are one of several
+// returns of their pulse), not_last_return (fraction that are not the last
+// return: something behind them was hit, i.e. a penetrable surface) and
+// has_returns (1 where the tile holds at least one multi-return point; the
+// two fractions are 0 otherwise, e.g. for photogrammetry).
 //
 // Labels: per voxel, the majority class among its points' ASPRS codes mapped
 // by a ClassMap; ignored codes do not vote; a voxel with only ignored points
@@ -143,7 +148,16 @@ struct TilePoints {
   const uint8_t* cls = nullptr;                   // Class per point (already mapped) or null
   const std::array<uint16_t, 3>* rgb = nullptr;  // null: no colour
   double rgb_scale = 1.0 / 65535.0;               // multiplies rgb to 0..1 (1/255 for 8-bit data)
+  const uint8_t* returns = nullptr;               // per point return_bits(); null: no return information
 };
+
+// Per-point return flags of TilePoints::returns.
+constexpr uint8_t kMultiReturn = 1;    // number_of_returns > 1
+constexpr uint8_t kNotLastReturn = 2;  // return_number < number_of_returns
+inline uint8_t return_bits(uint8_t return_number, uint8_t number_of_returns) {
+  return uint8_t((number_of_returns > 1 ? kMultiReturn : 0) |
+                 (return_number > 0 && return_number < number_of_returns ? kNotLastReturn : 0));
+}
 
 // Voxelizes one tile. `core_min` = world metres of the core corner, z_ref =
 // world metres the point z are relative to. point_voxel (if non-null) gets,

@@ -1,31 +1,31 @@
 #!/usr/bin/env bash
-# Same budget, same data, same seed: the 2.5D pillar U-Net against the dense 3D U-Net,
-# scored on the held-out Montpellier tile (validation weighted F1 of the best epoch).
-# Needs the tile stores of experiments/pretrain.sh (PREPARE_ONLY=1 is enough).
-#   bash experiments/compare_arch.sh [PRETRAIN_OUT] [OUT]
+# Equal wall-clock budget on the 2-core machine: the 2.5D pillar U-Net (the
+# default, experiments/pretrain.yaml) against the dense 3D U-Net
+# (experiments/pretrain_unet3d.yaml), trained side by side with one torch
+# thread each, on the same tile stores (experiments/pretrain.sh), with the same
+# seed, learning rate and schedule; each is scored every epoch on the held-out
+# Montpellier tile. The epoch counts of the two configs were set from a short
+# timing run (pillar 3.47 tiles/s, dense 3D 0.32 tiles/s, side by side) so that
+# both take about 45 minutes; the script reports the real wall times.
+#   bash experiments/compare_arch.sh [OUT]     (default OUT = experiments/out/compare_arch)
+# Env: BIN (build/bin), REAL (../shared/data/real).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-BIN=${BIN:-build/bin}
-PRE=${1:-experiments/out/pretrain}
-OUT=${2:-experiments/out/compare_arch}
-EPOCHS=${EPOCHS:-4}
-TILES=${TILES:-30}
-mkdir -p "$OUT"
-common=(--data "$PRE/train_montpellier.h5" --val "$PRE/val_montpellier_77055_627760.h5" --quiet
-        --set "epochs=$EPOCHS" --set "max_tiles_per_epoch=$TILES" --set threads=1 --set lr=0.003)
-# VARIANTS: any of pillar2d unet3d pillar2d_zout (pillar2d + height-resolved gather, z_out 4)
-for arch in ${VARIANTS:-pillar2d unet3d pillar2d_zout}; do
-  t0=$(date +%s)
-  extra=()
-  if [[ $arch == unet3d ]]; then
-    extra=(--set ground_net.arch=unet3d --set split_net.arch=unet3d
-           --set ground_net.base_channels=8 --set split_net.base_channels=8)
-  elif [[ $arch == pillar2d_zout ]]; then
-    extra=(--set ground_net.z_out=4 --set split_net.z_out=4)
-  fi
-  rm -rf "$OUT/$arch"
-  "$BIN/terraseg-train" "${common[@]}" "${extra[@]}" --output "$OUT/$arch"
-  secs=$(( $(date +%s) - t0 ))
-  best=$(awk -F, 'NR>1 && $6>b {b=$6; e=$1; g=$7; bu=$8; t=$9} END {printf "best_epoch %d val_wF1 %.4f F1 ground %.4f building %.4f tree %.4f", e, b, g, bu, t}' "$OUT/$arch/log.csv")
-  echo "$arch: $best, ${secs} s for $EPOCHS epochs x $TILES tiles"
+OUT=${1:-experiments/out/compare_arch}
+mkdir -p "$OUT/pillar2d" "$OUT/unet3d"
+PREPARE_ONLY=1 bash experiments/pretrain.sh "$OUT/pillar2d"
+for f in "$OUT"/pillar2d/*.h5 "$OUT"/pillar2d/*.h5.txt "$OUT"/pillar2d/synth_*.las; do
+  ln -sf "$(realpath "$f")" "$OUT/unet3d/"
+done
+t0=$(date +%s)
+CONFIG=experiments/pretrain.yaml bash experiments/pretrain.sh "$OUT/pillar2d" > "$OUT/pillar2d.log" 2>&1 &
+p1=$!
+CONFIG=experiments/pretrain_unet3d.yaml bash experiments/pretrain.sh "$OUT/unet3d" > "$OUT/unet3d.log" 2>&1 &
+p2=$!
+wait $p1 $p2
+echo "both done after $(( $(date +%s) - t0 )) s"
+for a in pillar2d unet3d; do
+  awk -F, -v a=$a 'NR>1 {s+=$13; if ($6>b) {b=$6; e=$1; g=$7; bu=$8; t=$9}; last=$6; n=$1}
+    END {printf "%s: best epoch %d of %d: val wF1 %.4f (F1 ground %.4f building %.4f tree %.4f); last epoch %.4f; training %.0f s\n",
+         a, e, n, b, g, bu, t, last, s}' "$OUT/$a/run/log.csv"
 done

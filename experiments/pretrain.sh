@@ -11,6 +11,7 @@
 #      CONFIG (default experiments/pretrain.yaml; experiments/pretrain_unet3d.yaml = the dense 3D
 #      baseline of experiments/compare_arch.sh), EPOCHS (override), THREADS (default 1: with two
 #      runs side by side on the 2-core machine, one torch thread each),
+#      SYNTH=0 to train on the real data only (no synthetic scenes),
 #      PREPARE_ONLY=1 to stop after the tile stores, INSTALL=1 to copy OUT/run/best to models/default.
 # Interrupted? Run it again: finished tile stores are kept and training --resumes.
 set -euo pipefail
@@ -44,11 +45,13 @@ for f in "$REAL"/montpellier_dense/*.las; do
   prep "$OUT/train_dense_$(basename "$f" .las).h5" "--set rotations=4 ${AUG[*]}" "$f"
 done
 prep "$OUT/train_stbarth.h5" "--set rotations=4 ${AUG[*]}" "$REAL/stbarth/stbarth_100m.las"
-[[ -s "$OUT/synth_air.las" ]] || "$BIN/terraseg-synth" --quiet --seed 101 --style aircraft --size-m 160 -o "$OUT/synth_air.las"
-[[ -s "$OUT/synth_uav.las" ]] || "$BIN/terraseg-synth" --quiet --seed 102 --style uav --size-m 160 \
-  --set density_uav=25 -o "$OUT/synth_uav.las"
-prep "$OUT/train_synth_air.h5" "--set rotations=1 ${AUG[*]}" "$OUT/synth_air.las"
-prep "$OUT/train_synth_uav.h5" "--set rotations=1 ${AUG[*]} --set seed=2" "$OUT/synth_uav.las"
+if [[ "${SYNTH:-1}" != 0 ]]; then
+  [[ -s "$OUT/synth_air.las" ]] || "$BIN/terraseg-synth" --quiet --seed 101 --style aircraft --size-m 160 -o "$OUT/synth_air.las"
+  [[ -s "$OUT/synth_uav.las" ]] || "$BIN/terraseg-synth" --quiet --seed 102 --style uav --size-m 160 \
+    --set density_uav=25 -o "$OUT/synth_uav.las"
+  prep "$OUT/train_synth_air.h5" "--set rotations=1 ${AUG[*]}" "$OUT/synth_air.las"
+  prep "$OUT/train_synth_uav.h5" "--set rotations=1 ${AUG[*]} --set seed=2" "$OUT/synth_uav.las"
+fi
 prep "$OUT/val_montpellier_$VAL_TILE.h5" "--set rotations=1" "$REAL/montpellier/$VAL_TILE.las"
 echo "prepare: $(( $(date +%s) - start )) s"
 [[ "${PREPARE_ONLY:-0}" == 1 ]] && exit 0

@@ -221,6 +221,7 @@ InferReport run_inference(const std::string& input, const std::string& output, c
         tp.x = x.data();
         tp.y = y.data();
         tp.z = z.data();
+        if (!tb.ret.empty()) tp.returns = tb.ret.data();
         if (any_rgb && !tb.cloud.rgb.empty()) {
           tp.rgb = tb.cloud.rgb.data();
           tp.rgb_scale = vox_rgb_scale;

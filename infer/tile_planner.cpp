@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "data/error.hpp"
+#include "data/voxel.hpp"
 
 namespace terraseg {
 
@@ -44,6 +45,7 @@ void TileBucketer::add(const PointCloud& c, uint64_t first_index) {
   if (finished_) throw Error("tile bucketer", "add() after finish()");
   if (c.empty()) return;
   const bool rgb = keep_rgb_ && c.has_rgb();
+  const bool returns = c.number_of_returns.size() == c.size() && c.return_number.size() == c.size();
   const double t = plan_.tile_size, h = plan_.halo;
   for (size_t i = 0; i < c.size(); ++i) {
     const double x = c.origin.x() + c.xyz[i].x(), y = c.origin.y() + c.xyz[i].y();
@@ -53,6 +55,8 @@ void TileBucketer::add(const PointCloud& c, uint64_t first_index) {
     Record r;
     r.index = first_index + i;
     r.z = static_cast<float>(z - z_ref_);
+    r.ret = returns ? return_bits(c.return_number[i], c.number_of_returns[i]) : uint8_t(0);
+    std::fill(std::begin(r.pad), std::end(r.pad), uint8_t(0));
     if (rgb) {
       r.r = c.rgb[i][0];
       r.g = c.rgb[i][1];
@@ -140,12 +144,14 @@ TileBatch TileBucketer::load(int ix, int iy) const {
   if (keep_rgb_) tp.cloud.rgb.resize(n);
   tp.index.resize(n);
   tp.core.resize(n);
+  tp.ret.resize(n);
   for (size_t i = 0; i < n; ++i) {
     const Record& r = recs[i];
     tp.cloud.xyz[i] = Eigen::Vector3f(r.x, r.y, r.z);
     if (keep_rgb_) tp.cloud.rgb[i] = {r.r, r.g, r.b};
     tp.index[i] = r.index;
     tp.core[i] = r.core;
+    tp.ret[i] = r.ret;
   }
   return tp;
 }

@@ -27,6 +27,7 @@ struct TileBatch {
   PointCloud cloud;
   std::vector<uint64_t> index;  // input record index of each point
   std::vector<uint8_t> core;    // 1 when this tile owns the point
+  std::vector<uint8_t> ret;     // return_bits() per point (data/voxel.hpp), 0 without return information
   size_t num_core() const;
 };
 
@@ -63,7 +64,8 @@ class TileBucketer {
     float x, y, z;       // metres, relative to the tile's core corner (z: world z)
     uint16_t r, g, b;
     uint8_t core;
-    uint8_t pad[5];
+    uint8_t ret;  // return_bits() (data/voxel.hpp), 0 without return information
+    uint8_t pad[4];
   };
   static_assert(sizeof(Record) == 32, "record layout");
   void flush_all();

@@ -65,6 +65,14 @@ VoxelTile augment_tile(const VoxelTile& src, const AugmentConfig& cfg, uint64_t 
       if (k) dihedral_transform(t, k);
     }
   }
+  if (cfg.returns_drop_prob > 0 && u(rng) < cfg.returns_drop_prob) {
+    const size_t f = t.num_features();
+    for (size_t j = 0; j < f; ++j) {
+      const std::string& name = t.feature_names[j];
+      if (name != "multi_return" && name != "not_last_return" && name != "has_returns") continue;
+      for (size_t i = 0; i < t.num_voxels(); ++i) t.features[i * f + j] = 0.f;
+    }
+  }
   return t;
 }
 

@@ -251,6 +251,48 @@ TEST(Voxel, ColourChannels) {
   EXPECT_NEAR(t3[0].feature(0, fr), 51400.f / 65535.f, 1e-4);
 }
 
+TEST(Voxel, ReturnChannels) {
+  PointCloud c = make_scene(8, 5.0);
+  VoxelConfig cfg;
+  const int fm = voxel_feature_index("multi_return"), fn = voxel_feature_index("not_last_return"),
+            fh = voxel_feature_index("has_returns");
+  auto all_zero = [&](const std::vector<VoxelTile>& ts) {
+    for (const auto& t : ts)
+      for (size_t v = 0; v < t.num_voxels(); ++v)
+        if (t.feature(v, fm) != 0.f || t.feature(v, fn) != 0.f || t.feature(v, fh) != 0.f) return false;
+    return true;
+  };
+  // No return columns, and single returns only (photogrammetry-like): no return information.
+  EXPECT_TRUE(all_zero(voxelize_cloud(c, cfg, nullptr)));
+  c.return_number.assign(c.size(), 1);
+  c.number_of_returns.assign(c.size(), 1);
+  EXPECT_TRUE(all_zero(voxelize_cloud(c, cfg, nullptr)));
+  // Every point the first of two returns: multi 1, not-last 1; every point the last of two: multi 1, not-last 0.
+  c.number_of_returns.assign(c.size(), 2);
+  auto t1 = voxelize_cloud(c, cfg, nullptr);
+  EXPECT_EQ(t1[0].feature(0, fm), 1.f);
+  EXPECT_EQ(t1[0].feature(0, fn), 1.f);
+  EXPECT_EQ(t1[0].feature(0, fh), 1.f);
+  c.return_number.assign(c.size(), 2);
+  auto t2 = voxelize_cloud(c, cfg, nullptr);
+  EXPECT_EQ(t2[0].feature(0, fm), 1.f);
+  EXPECT_EQ(t2[0].feature(0, fn), 0.f);
+  // Alternating first-of-two / single: the fractions are the voxel's shares.
+  for (size_t i = 0; i < c.size(); ++i) {
+    c.return_number[i] = 1;
+    c.number_of_returns[i] = (i % 2) ? 2 : 1;
+  }
+  auto t3 = voxelize_cloud(c, cfg, nullptr);
+  double sum_m = 0, sum_w = 0;
+  for (const auto& t : t3)
+    for (size_t v = 0; v < t.num_voxels(); ++v) {
+      EXPECT_EQ(t.feature(v, fm), t.feature(v, fn));
+      sum_m += t.feature(v, fm) * t.point_count[v];
+      sum_w += t.point_count[v];
+    }
+  EXPECT_NEAR(sum_m / sum_w, 0.5, 0.02);
+}
+
 TEST(Voxel, BackProjectionOnRealMontpellier) {
   TERRASEG_REQUIRE_REAL_DATA();
   PointCloud c = read_cloud(test::real_file("montpellier/77055_627760.las"));

@@ -3,6 +3,7 @@
 // stopped run resumed with --resume continues exactly like an uninterrupted one.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -219,4 +220,27 @@ TEST(Augment, QuarterTurnsComposeToIdentityAndKeepLabels) {
   EXPECT_EQ(d.features.size(), d.num_voxels() * d.num_features());
   VoxelTile d2 = augment_tile(t, a, 3);
   EXPECT_EQ(d.coords, d2.coords);  // deterministic in the seed
+}
+
+TEST(Augment, ReturnDropoutClearsOnlyTheReturnFeatures) {
+  VoxelTile t = test::synth_tiles(1, 5)[0];
+  const size_t f = t.num_features();
+  std::vector<size_t> ret;
+  for (const char* n : {"multi_return", "not_last_return", "has_returns"})
+    ret.push_back(size_t(voxel_feature_index(n)));
+  for (size_t i = 0; i < t.num_voxels(); ++i)
+    for (size_t j : ret) t.features[i * f + j] = 0.5f;
+  AugmentConfig a;
+  a.rot90 = a.flip = false;
+  a.voxel_drop_prob = 0.0;
+  a.returns_drop_prob = 1.0;
+  VoxelTile d = augment_tile(t, a, 1);
+  ASSERT_EQ(d.features.size(), t.features.size());
+  for (size_t i = 0; i < t.num_voxels(); ++i)
+    for (size_t j = 0; j < f; ++j) {
+      const bool is_ret = std::find(ret.begin(), ret.end(), j) != ret.end();
+      EXPECT_EQ(d.features[i * f + j], is_ret ? 0.f : t.features[i * f + j]);
+    }
+  a.returns_drop_prob = 0.0;
+  EXPECT_EQ(augment_tile(t, a, 1).features, t.features);
 }
