@@ -49,7 +49,10 @@ struct GroundComponentsConfig {
   // {2, 1, 0.5, 0.3, 0.2} (experiments/RESULTS.md, ## Inference); catches low
   // vegetation that model G calls ground.
   double max_height = 0.5;         // metres above the surface beyond which a ground point floats
-  double floating_p_max = 1.0;     // only ground points with P(ground) below this can float (1 = all)
+  // 0.95: best mean weighted F1 over the same two training tiles among {1, 0.99, 0.95, 0.9, 0.8} at
+  // max_height 0.5; on rough unseen terrain (rgb/lidarprod) it keeps the confident ground the
+  // height test alone rejected (experiments/infer_tune_floating.sh).
+  double floating_p_max = 0.95;    // only ground points with P(ground) below this can float (1 = all)
   std::string s_decision = "model";  // "model" (model S output of the point's voxel) or "nearest"
   // Below this point density (all points per m² of occupied 5 m cells, measured per tile) the
   // connectivity cell grows with the point spacing (x sqrt(ref / density)) and min_points shrinks

@@ -21,6 +21,8 @@ ground_net:
   head_channels: 32
   # dense vertical extent in voxels of unet3d; higher voxels are clamped
   unet3d_z_max: 48
+  # pillar2d: the 2D U-Net also outputs z_out channels per height bin (nz/z_bin * z_out maps); each voxel gathers those of its own bin (height-resolved column context); 0 = off
+  z_out: 4
 split_net:
   # network: pillar2d (2.5D: z as channels, 2D U-Net over x/y) or unet3d (dense 3D U-Net)
   arch: "pillar2d"
@@ -42,6 +44,8 @@ split_net:
   head_channels: 32
   # dense vertical extent in voxels of unet3d; higher voxels are clamped
   unet3d_z_max: 48
+  # pillar2d: the 2D U-Net also outputs z_out channels per height bin (nz/z_bin * z_out maps); each voxel gathers those of its own bin (height-resolved column context); 0 = off
+  z_out: 4
 voxel:
   # voxel edge in metres (all of x, y, z)
   voxel_size: 0.5
@@ -86,16 +90,16 @@ class_map:
   out_unlabelled: 1
 features:
   names: [occupancy, count, z_rel, hag, z_tile, z_in_voxel, linearity, planarity, sphericity, verticality, roughness, depth, r, g, b, has_colour]
-  mean: [1, 0.437732726, 0.164963916, 0.326709569, 0.106660075, 0.492753118, 0.383522838, 0.474589676, 0.126252264, 0.220905498, 0.47788918, 0.218445405, 0, 0, 0, 0]
-  std: [9.99999997e-07, 0.173642501, 0.112455651, 0.248256609, 0.113009341, 0.285149932, 0.236455515, 0.270254731, 0.155853391, 0.275190175, 0.369549394, 0.321179926, 9.99999997e-07, 9.99999997e-07, 9.99999997e-07, 9.99999997e-07]
+  mean: [1, 0.442805558, 0.175198436, 0.339694142, 0.117469758, 0.494196981, 0.388154089, 0.475395203, 0.115012407, 0.25663802, 0.457594246, 0.233527422, 0.0919675529, 0.103225462, 0.0706721172, 0.229396448]
+  std: [0, 0.165831149, 0.125440627, 0.259111732, 0.127054751, 0.282747924, 0.239033237, 0.268392265, 0.147970423, 0.312526643, 0.359160393, 0.336976409, 0, 0, 0, 0]
 split_input: all
 height_scale: 10
 stages_trained: [ground, split]
-data_digest: fnv1a64:71cfc29031e92f4d
-git_revision: 2768fb9e3db376c706e69ba200ed88f9d595ea8a
-created_utc: 2026-12-12T15:44:25Z
-command: build-model/bin/terraseg-train --data /tmp/model_pt/pre/train_dense_mnx_bat.h5 --data /tmp/model_pt/pre/train_dense_mnx_bridge.h5 --data /tmp/model_pt/pre/train_dense_mnx_crop_1.h5 --data /tmp/model_pt/pre/train_dense_mnx_crop_2.h5 --data /tmp/model_pt/pre/train_montpellier.h5 --data /tmp/model_pt/pre/train_stbarth.h5 --val /tmp/model_pt/pre/val_montpellier_77055_627760.h5 --output /tmp/model_pt/pre/run2 --init /tmp/model_pt/pre/run/best --config experiments/pretrain2.yaml --set threads=1
-epoch: 8
-val_weighted_f1: 0.91603869943699356
-val_f1: [0.95072741673266925, 0.90168691603686357, 0.89011927120173673]
-val_iou: [0.90608239640856536, 0.82097439173102604, 0.80199542897327702]
+data_digest: fnv1a64:f2e40ecf5f4f43d0
+git_revision: 32c7bd0116a818caac009b3040f38e16cf6f10fa
+created_utc: 2026-12-12T17:15:11Z
+command: /tmp/s2/bin/terraseg-train --data /tmp/s2/pre/train_dense_mnx_bat.h5 --data /tmp/s2/pre/train_dense_mnx_bridge.h5 --data /tmp/s2/pre/train_dense_mnx_crop_1.h5 --data /tmp/s2/pre/train_dense_mnx_crop_2.h5 --data /tmp/s2/pre/train_montpellier.h5 --data /tmp/s2/pre/train_stbarth.h5 --data /tmp/s2/pre/train_synth_air.h5 --data /tmp/s2/pre/train_synth_uav.h5 --val /tmp/s2/pre/val_montpellier_77055_627760.h5 --output /tmp/s2/pre/run --config experiments/pretrain.yaml --set threads=1
+epoch: 25
+val_weighted_f1: 0.93771009770411606
+val_f1: [0.95008627320541339, 0.94891159484673482, 0.91757039795205964]
+val_iou: [0.90491842230318387, 0.90278951817413355, 0.84769521843825246]
