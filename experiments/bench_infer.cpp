@@ -90,9 +90,9 @@ int ablation(const std::string& ckpt, int threads, const std::vector<std::string
                                      {"crf (weights x0.5)", false, true, false, 0.5},
                                      {"building_clean", false, false, true},
                                      {"ground_cc+crf", true, true, false},
-                                     {"ground_cc+building_clean (default)", true, false, true},
-                                     {"all", true, true, true},
-                                     {"default + tta 4 (mirrors averaged)", true, false, true, 1.0, true, 4}};
+                                     {"ground_cc+building_clean", true, false, true},
+                                     {"all = ground_cc+crf+building_clean (default)", true, true, true},
+                                     {"default + tta 4 (mirrors averaged)", true, true, true, 1.0, true, 4}};
   const std::string tmp = tmp_dir();
   std::printf("| variant | ground F1 | building F1 | tree F1 | weighted F1 | accuracy | seconds |\n");
   std::printf("|---|---|---|---|---|---|---|\n");

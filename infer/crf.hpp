@@ -36,9 +36,12 @@ void dense_crf(const std::vector<Eigen::Vector3f>& xyz, const std::array<float, 
 
 // Configuration of the CRF smoothing step (building vs tree on the non-ground points).
 struct CrfConfig {
-  // Off by default: on the held-out real tile (no RGB) it lowered weighted F1
-  // in every setting tried (experiments/RESULTS.md, ## Inference).
-  bool enabled = false;
+  // On by default: with the shipped checkpoint it adds +0.003 weighted F1 on
+  // the held-out real tile (building +0.007, tree +0.004) on top of ground
+  // components, and changes nothing measurable on rgb/lidarprod
+  // (experiments/RESULTS.md, ## Inference). With the session-1 checkpoint it
+  // had lowered the score, so the decision follows the model.
+  bool enabled = true;
   int iterations = 5;
   double w_appearance = 2.0;
   double sigma_pos = 1.5;

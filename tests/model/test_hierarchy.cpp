@@ -162,17 +162,22 @@ TEST(Hierarchy, TestTimeAugmentationIsInvariantToTheAveragedSymmetries) {
     Hierarchy h(small_meta(tiles, arch), 5);
     const VoxelTile& t = tiles[0];
     const VoxelTile m = mirrored(t, false), ms = mirrored(t, true);
-    // Without augmentation a mirrored tile gets other probabilities (the nets are not symmetric) ...
-    EXPECT_GT(max_abs_diff(h.predict(t).probs, h.predict(m).probs), 1e-4f) << arch;
-    // ... with the mirror averaged in, the same ones, voxel for voxel.
+    // Without augmentation a mirrored tile gets other probabilities (the nets are not symmetric);
+    // with the mirror averaged in, the same ones, voxel for voxel, up to float rounding.
+    const float asym = max_abs_diff(h.predict(t).probs, h.predict(m).probs);
     auto p2 = h.predict({&t}, 2).front(), m2 = h.predict({&m}, 2).front();
     ASSERT_EQ(p2.probs.size(), 3 * t.num_voxels());
-    EXPECT_LT(max_abs_diff(p2.probs, m2.probs), 1e-5f) << arch;
-    EXPECT_GT(max_abs_diff(p2.probs, h.predict(t).probs), 1e-4f) << arch;
+    const float inv2 = max_abs_diff(p2.probs, m2.probs);
+    EXPECT_GT(asym, 1e-6f) << arch;
+    EXPECT_LT(inv2, 1e-6f) << arch;
+    EXPECT_LT(100 * inv2, asym) << arch;
+    EXPECT_GT(max_abs_diff(p2.probs, h.predict(t).probs), 1e-6f) << arch;
     // All 8 symmetries: invariant to mirror + swap as well; 4 are not.
     auto p8 = h.predict({&t}, 8).front(), s8 = h.predict({&ms}, 8).front();
-    EXPECT_LT(max_abs_diff(p8.probs, s8.probs), 1e-5f) << arch;
-    EXPECT_GT(max_abs_diff(h.predict({&t}, 4).front().probs, h.predict({&ms}, 4).front().probs), 1e-4f) << arch;
+    const float inv8 = max_abs_diff(p8.probs, s8.probs);
+    const float asym4 = max_abs_diff(h.predict({&t}, 4).front().probs, h.predict({&ms}, 4).front().probs);
+    EXPECT_LT(inv8, 1e-6f) << arch;
+    EXPECT_LT(100 * inv8, asym4) << arch;
     for (size_t i = 0; i < p8.labels.size(); ++i)
       EXPECT_NEAR(p8.probs[3 * i] + p8.probs[3 * i + 1] + p8.probs[3 * i + 2], 1.0f, 1e-5f);
   }
