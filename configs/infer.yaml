@@ -10,6 +10,8 @@ bucket_buffer_mb: 64
 temp_dir: ""
 # tiles per forward pass of G and S in each worker (batching cuts model time ~30%; memory grows with it)
 batch_tiles: 4
+# test-time augmentation: average the probabilities over this many symmetries of the tile grid (1 = off, 2 = + mirror, 4 = + both mirrors, 8 = + x/y swapped); costs that many forward passes
+tta: 1
 # tile core in voxels per side at inference (0 = the checkpoint's); larger tiles mean less halo overhead, the networks are fully convolutional (must stay a multiple of 2^depth)
 tile_xy: 0
 # halo in voxels at inference (-1 = the checkpoint's)
@@ -22,7 +24,7 @@ post:
   ground_components:
     # relabel small or floating ground components as non-ground
     enabled: true
-    # pts/m²: below this measured ground density, connect_m grows and min_points shrinks with the point spacing so that sparse ground is not broken into small components (0 = off)
+    # pts/m²: below this measured point density, connect_m grows and min_points shrinks with the point spacing so that sparse ground is not broken into small components (0 = off)
     reference_density: 10
     # metres: ground points in 26-adjacent cells of this size are connected
     connect_m: 1
@@ -38,12 +40,14 @@ post:
     dtm_open: 16
     # metres: a ground point higher than this above the surface floats
     max_height: 0.5
+    # only ground points that model G calls ground with P(ground) below this can float (1 = every ground point; lower keeps confident ground on rough terrain)
+    floating_p_max: 0.95
     # building/tree for relabelled points: 'model' = model S's output for the point's voxel (S runs on every voxel), 'nearest' = label of the nearest non-ground point
     s_decision: "model"
   # step 2: fully connected CRF smoothing of building/tree
   crf:
     # run the fully connected CRF smoothing of building/tree labels
-    enabled: false
+    enabled: true
     # mean-field iterations
     iterations: 5
     # weight of the appearance kernel (position + colour; dropped without RGB)

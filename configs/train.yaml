@@ -30,6 +30,8 @@ max_tiles_per_epoch: 0
 use_rotated_tiles: true
 # metres per unit of the network's height channel (z * voxel_size / height_scale)
 height_scale: 10
+# tile features the networks never see (fed as 0, like a feature constant over the training data), e.g. [r, g, b, has_colour] for a colour-blind model trained on coloured synthetic data; names from the tile store
+blind_features: []
 # architecture of model G (ground vs non-ground)
 ground_net:
   # network: pillar2d (2.5D: z as channels, 2D U-Net over x/y) or unet3d (dense 3D U-Net)
@@ -88,3 +90,5 @@ augment:
   voxel_drop_prob: 0.3
   # a thinned tile keeps a uniform fraction in [voxel_keep_min, 1] of its voxels
   voxel_keep_min: 0.5
+  # probability that a training tile loses its return features (multi_return, not_last_return, has_returns set to 0), so the model also works on captures without return information (photogrammetry, meshes)
+  returns_drop_prob: 0.2
