@@ -4,7 +4,8 @@
 # plus two synthetic scenes (terraseg-synth: one aircraft style at 10 pts/m^2, one uav style at
 # 25 pts/m^2; the model is colour-blind, see blind_features in the config), via terraseg-prepare
 # (rotation + thinning augmentation) then terraseg-train, validating every epoch on the held-out
-# Montpellier tile (never trained on). The best epoch by validation weighted F1 is the result.
+# Montpellier tile (never trained on). terraseg-train keeps the best epoch by validation weighted F1
+# (OUT/run/best) and the last one (OUT/run/last); the last one is what INSTALL=1 ships.
 #
 #   bash experiments/pretrain.sh [OUT]     (default OUT = experiments/out/pretrain)
 # Env: BIN (default build/bin), REAL (default ../shared/data/real),
@@ -12,7 +13,8 @@
 #      baseline of experiments/compare_arch.sh), EPOCHS (override), THREADS (default 1: with two
 #      runs side by side on the 2-core machine, one torch thread each),
 #      SYNTH=0 to train on the real data only (no synthetic scenes),
-#      PREPARE_ONLY=1 to stop after the tile stores, INSTALL=1 to copy OUT/run/best to models/default.
+#      PREPARE_ONLY=1 to stop after the tile stores, INSTALL=1 to copy the last epoch (SHIP=best: the
+#      best epoch on the validation tile) to models/default.
 # Interrupted? Run it again: finished tile stores are kept and training --resumes.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -68,10 +70,17 @@ t0=$(date +%s)
   --config "${CONFIG:-experiments/pretrain.yaml}" --set "threads=$THREADS" "${extra[@]}" "${resume[@]}"
 echo "train: $(( $(date +%s) - t0 )) s"
 wf1() { awk '/^val_weighted_f1:/ {print $2}' "$1/model.yaml"; }
-echo "result: $OUT/run/best (validation weighted F1 $(wf1 "$OUT/run/best"))"
+echo "best epoch: $OUT/run/best (validation weighted F1 $(wf1 "$OUT/run/best"))"
+echo "last epoch: $OUT/run/last (validation weighted F1 $(wf1 "$OUT/run/last"))"
 echo "log: $OUT/run/log.csv  curves: $OUT/run/curves.png"
+# What ships is the LAST epoch (the end of the cosine schedule), not the epoch that scored best on the
+# validation tile: no selection on any tile, and in the 2026-12-12 run the best-on-validation epoch
+# (25 of 48) generalised badly to 0.3 pts/m^2 (experiments/RESULTS.md, ## Pre-training). SHIP=best
+# installs the best epoch instead.
 if [[ "${INSTALL:-0}" == 1 ]]; then
-  rm -rf models/default.tmp && cp -r "$OUT/run/best" models/default.tmp
+  src="$OUT/run/${SHIP:-last}"
+  rm -rf models/default.tmp && mkdir -p models/default.tmp
+  cp "$src/model.yaml" "$src/ground.pt" "$src/split.pt" models/default.tmp/
   rm -rf models/default && mv models/default.tmp models/default
-  echo "installed models/default"
+  echo "installed $src as models/default"
 fi

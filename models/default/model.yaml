@@ -97,9 +97,9 @@ height_scale: 10
 stages_trained: [ground, split]
 data_digest: fnv1a64:f2e40ecf5f4f43d0
 git_revision: 32c7bd0116a818caac009b3040f38e16cf6f10fa
-created_utc: 2026-12-12T17:15:11Z
+created_utc: 2026-12-12T17:58:45Z
 command: /tmp/s2/bin/terraseg-train --data /tmp/s2/pre/train_dense_mnx_bat.h5 --data /tmp/s2/pre/train_dense_mnx_bridge.h5 --data /tmp/s2/pre/train_dense_mnx_crop_1.h5 --data /tmp/s2/pre/train_dense_mnx_crop_2.h5 --data /tmp/s2/pre/train_montpellier.h5 --data /tmp/s2/pre/train_stbarth.h5 --data /tmp/s2/pre/train_synth_air.h5 --data /tmp/s2/pre/train_synth_uav.h5 --val /tmp/s2/pre/val_montpellier_77055_627760.h5 --output /tmp/s2/pre/run --config experiments/pretrain.yaml --set threads=1
-epoch: 25
-val_weighted_f1: 0.93771009770411606
-val_f1: [0.95008627320541339, 0.94891159484673482, 0.91757039795205964]
-val_iou: [0.90491842230318387, 0.90278951817413355, 0.84769521843825246]
+epoch: 48
+val_weighted_f1: 0.93065794357334031
+val_f1: [0.95925769717418818, 0.92406007720504746, 0.9057948632659365]
+val_iou: [0.9217053006970336, 0.85883984563434634, 0.82781083076388584]
