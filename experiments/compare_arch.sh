@@ -6,7 +6,8 @@
 # seed, learning rate and schedule; each is scored every epoch on the held-out
 # Montpellier tile. The epoch counts of the two configs were set from a short
 # timing run (pillar 3.47 tiles/s, dense 3D 0.32 tiles/s, side by side) so that
-# both take about 45 minutes; the script reports the real wall times.
+# both take about the same time (2026-12-12: 4101 s and 3173 s of training, the
+# pillar run slowed by other jobs late on); the script reports the real times.
 #   bash experiments/compare_arch.sh [OUT]     (default OUT = experiments/out/compare_arch)
 # Env: BIN (build/bin), REAL (../shared/data/real).
 set -euo pipefail
