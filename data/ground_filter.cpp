@@ -20,26 +20,35 @@ void xy_bounds(const std::vector<Eigen::Vector3f>& pts, double& xmin, double& xm
   }
 }
 
+// Breadth-first flood over the 4-neighbours of an nx x ny grid (index j * nx + i)
+// from the cells in `q`: enter(from, to) is asked once per neighbour of each
+// dequeued cell and returns true when `to` is taken (it is then queued).
+template <class Enter>
+void flood4(std::deque<size_t>& q, int nx, int ny, Enter enter) {
+  const int di[4] = {1, -1, 0, 0}, dj[4] = {0, 0, 1, -1};
+  while (!q.empty()) {
+    const size_t k = q.front();
+    q.pop_front();
+    const int i = int(k % nx), j = int(k / nx);
+    for (int e = 0; e < 4; ++e) {
+      const int a = i + di[e], b = j + dj[e];
+      if (a < 0 || b < 0 || a >= nx || b >= ny) continue;
+      const size_t n = size_t(b) * nx + a;
+      if (enter(k, n)) q.push_back(n);
+    }
+  }
+}
+
 // Cells equal to `none` take the value of the nearest filled cell (4-connected BFS).
 void fill_empty_from_nearest(std::vector<double>& grid, int nx, int ny, double none) {
   std::deque<size_t> q;
   for (size_t k = 0; k < grid.size(); ++k)
     if (grid[k] != none) q.push_back(k);
-  while (!q.empty()) {
-    size_t k = q.front();
-    q.pop_front();
-    int i = int(k % nx), j = int(k / nx);
-    const int di[4] = {1, -1, 0, 0}, dj[4] = {0, 0, 1, -1};
-    for (int e = 0; e < 4; ++e) {
-      int a = i + di[e], b = j + dj[e];
-      if (a < 0 || b < 0 || a >= nx || b >= ny) continue;
-      size_t n = size_t(b) * nx + a;
-      if (grid[n] == none) {
-        grid[n] = grid[k];
-        q.push_back(n);
-      }
-    }
-  }
+  flood4(q, nx, ny, [&](size_t from, size_t to) {
+    if (grid[to] != none) return false;
+    grid[to] = grid[from];
+    return true;
+  });
 }
 }  // namespace
 
@@ -117,22 +126,12 @@ std::vector<uint8_t> csf_ground(const std::vector<Eigen::Vector3f>& pts, const C
     std::deque<size_t> q;
     for (size_t k = 0; k < np; ++k)
       if (!mov[k]) q.push_back(k);
-    while (!q.empty()) {
-      size_t k = q.front();
-      q.pop_front();
-      int i = int(k % nx), j = int(k / nx);
-      const int di[4] = {1, -1, 0, 0}, dj[4] = {0, 0, 1, -1};
-      for (int e = 0; e < 4; ++e) {
-        int a = i + di[e], b = j + dj[e];
-        if (a < 0 || b < 0 || a >= nx || b >= ny) continue;
-        size_t m = id(a, b);
-        if (mov[m] && h[m] - ihv[m] < cfg.smoothing_height) {
-          h[m] = ihv[m];
-          mov[m] = 0;
-          q.push_back(m);
-        }
-      }
-    }
+    flood4(q, nx, ny, [&](size_t, size_t m) {
+      if (!mov[m] || h[m] - ihv[m] >= cfg.smoothing_height) return false;
+      h[m] = ihv[m];
+      mov[m] = 0;
+      return true;
+    });
   }
   for (size_t k = 0; k < pts.size(); ++k) {
     const auto& p = pts[k];

@@ -183,15 +183,14 @@ InferReport run_inference(const std::string& input, const std::string& output, c
   rep.tiles_processed = work.size();
   const int hw = std::max(1u, std::thread::hardware_concurrency());
   const int threads = cfg.threads > 0 ? cfg.threads : hw;
-  const int workers =
-      std::max(1, std::min<int>(threads, int((work.size() + std::max(1, cfg.batch_tiles) - 1) / std::max(1, cfg.batch_tiles))));
+  // Groups of up to batch_tiles tiles: one forward pass of G and S per group, one group per worker at a time.
+  const size_t B = size_t(std::max(1, cfg.batch_tiles));
+  const size_t groups = (work.size() + B - 1) / B;
+  const int workers = std::max(1, std::min<int>(threads, int(groups)));
   set_model_threads(std::max(1, threads / workers));
   std::mutex mu;
   std::exception_ptr failure;
   log::Progress prog("segment tiles", work.size());
-  // Groups of up to batch_tiles tiles: one forward pass of G and S per group.
-  const size_t B = size_t(std::max(1, cfg.batch_tiles));
-  const size_t groups = (work.size() + B - 1) / B;
 #pragma omp parallel for schedule(dynamic, 1) num_threads(workers)
   for (size_t gi = 0; gi < groups; ++gi) {
     {

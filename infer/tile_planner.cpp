@@ -52,17 +52,14 @@ void TileBucketer::add(const PointCloud& c, uint64_t first_index) {
     const double z = c.origin.z() + c.xyz[i].z();
     int own[2];
     owner(x, y, own[0], own[1]);
-    Record r;
+    Record r{};  // zeroed: no colour, no return information, zero padding
     r.index = first_index + i;
     r.z = static_cast<float>(z - z_ref_);
-    r.ret = returns ? return_bits(c.return_number[i], c.number_of_returns[i]) : uint8_t(0);
-    std::fill(std::begin(r.pad), std::end(r.pad), uint8_t(0));
+    if (returns) r.ret = return_bits(c.return_number[i], c.number_of_returns[i]);
     if (rgb) {
       r.r = c.rgb[i][0];
       r.g = c.rgb[i][1];
       r.b = c.rgb[i][2];
-    } else {
-      r.r = r.g = r.b = 0;
     }
     // Tiles whose extended square [core_min - h, core_min + t + h) contains the point.
     const double fx = (x - plan_.grid_origin.x()) / t, fy = (y - plan_.grid_origin.y()) / t;

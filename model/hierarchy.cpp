@@ -306,8 +306,9 @@ namespace {
 // bit 1 mirror y, bit 2 swap x and y). Voxel features are orientation-free
 // (heights, counts, covariance eigen-features, colour), so only the columns move.
 net::Batch grid_symmetry(const net::Batch& b, int k) {
-  if (k == 0) return b;
-  net::Batch t = b;
+  net::Batch t;  // only what SegNet::forward reads (no per-tile bookkeeping copies)
+  t.B = b.B, t.nx = b.nx, t.ny = b.ny;
+  t.feats = b.feats, t.z = b.z, t.label = b.label;
   const int64_t plane = b.nx * b.ny;
   auto bi = torch::div(b.col, plane, "floor");
   auto r = b.col - bi * plane;
@@ -324,7 +325,7 @@ net::Batch grid_symmetry(const net::Batch& b, int k) {
 torch::Tensor mean_softmax(net::SegNet& net, const net::Batch& b, const std::vector<int>& ks) {
   torch::Tensor acc;
   for (int k : ks) {
-    auto p = torch::softmax(net->forward(grid_symmetry(b, k)), 1);
+    auto p = torch::softmax(k == 0 ? net->forward(b) : net->forward(grid_symmetry(b, k)), 1);
     acc = acc.defined() ? acc + p : p;
   }
   return ks.size() > 1 ? (acc / static_cast<double>(ks.size())).contiguous() : acc.contiguous();
@@ -332,6 +333,7 @@ torch::Tensor mean_softmax(net::SegNet& net, const net::Batch& b, const std::vec
 }  // namespace
 
 std::vector<TilePrediction> Hierarchy::predict(const std::vector<const VoxelTile*>& tiles, int tta) const {
+  if (tta < 1 || tta > 8) throw Error("model", "test-time augmentation count must be 1 to 8, got " + std::to_string(tta));
   std::vector<TilePrediction> out(tiles.size());
   std::vector<const VoxelTile*> nonempty;
   std::vector<size_t> where;
@@ -345,7 +347,6 @@ std::vector<TilePrediction> Hierarchy::predict(const std::vector<const VoxelTile
   const auto& meta = impl_->meta;
   net::Batch b = net::make_batch(nonempty, meta);
   const int64_t N = b.feats.size(0);
-  if (tta < 1 || tta > 8) throw Error("model", "test-time augmentation count must be 1 to 8, got " + std::to_string(tta));
   std::vector<int> ks;
   for (int k = 0; k < tta; ++k)
     if (!(k & 4) || b.nx == b.ny) ks.push_back(k);
