@@ -1,7 +1,7 @@
 // terraseg-bench-prepare [--quick]: throughput of the voxelizer and of terraseg-prepare.
 //
 // Same run, same points, medians of 3 repetitions (wall clock; OpenMP uses all cores):
-//   voxelize      voxelize_cloud (tiling, DTM anchor, 16 features, labels, point->voxel index)
+//   voxelize      voxelize_cloud (tiling, DTM anchor, all voxel features, labels, point->voxel index)
 //   baseline-knn  per-point neighbourhood features (data/features.hpp, radius 1 m), what a
 //                 per-point kNN/radius approach costs on the same points
 //   baseline-hash occupancy-only voxel hash (std::unordered_map), a lower bound
@@ -108,7 +108,7 @@ void bench_set(const std::string& name, const std::vector<std::string>& files, b
     std::printf("| %s | %.3f | %.0f | %.3f | %.0f | %s |\n", what.c_str(), w, pts / w, c, pts / c, ratio.c_str());
   };
   char buf[64];
-  row("voxelize (16 features + labels, " + std::to_string(voxels) + " voxels incl. halo)", t_vox, c_vox, n, "1.00");
+  row("voxelize (" + std::to_string(voxel_feature_names().size()) + " features + labels, " + std::to_string(voxels) + " voxels incl. halo)", t_vox, c_vox, n, "1.00");
   std::snprintf(buf, sizeof buf, "%.2fx", t_knn / t_vox);
   row("baseline-knn per-point features r=1 m", t_knn, c_knn, n, buf);
   std::snprintf(buf, sizeof buf, "%.2fx", t_hash / t_vox);
