@@ -26,10 +26,10 @@
 #include <string>
 #include <vector>
 
-#include "data/features.hpp"
-#include "data/ground_filter.hpp"
-#include "data/io.hpp"
-#include "data/neighbors.hpp"
+#include "data/geom/features.hpp"
+#include "data/label/ground_filter.hpp"
+#include "data/io/io.hpp"
+#include "data/geom/neighbors.hpp"
 
 using namespace terraseg;
 

@@ -30,9 +30,9 @@
 #include <string>
 #include <vector>
 
-#include "data/cli_util.hpp"
-#include "data/error.hpp"
-#include "data/io.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/core/error.hpp"
+#include "data/io/io.hpp"
 #include "fusion/ground_border.hpp"
 #include "fusion/icp.hpp"
 #include "fusion/pipeline.hpp"

@@ -31,11 +31,11 @@
 #include <string>
 #include <vector>
 
-#include "data/cli_util.hpp"
-#include "data/io.hpp"
-#include "data/log.hpp"
-#include "data/metrics.hpp"
-#include "data/voxel.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/io/io.hpp"
+#include "data/core/log.hpp"
+#include "data/label/metrics.hpp"
+#include "data/tiles/voxel.hpp"
 #include "infer/runner.hpp"
 #include "model/hierarchy.hpp"
 

@@ -22,8 +22,8 @@
 #include <string>
 #include <vector>
 
-#include "data/error.hpp"
-#include "data/io.hpp"
+#include "data/core/error.hpp"
+#include "data/io/io.hpp"
 
 using namespace terraseg;
 using Clock = std::chrono::steady_clock;

@@ -16,11 +16,11 @@
 #include <string>
 #include <vector>
 
-#include "data/cli_util.hpp"
-#include "data/mesh.hpp"
-#include "data/mesh_labels.hpp"
-#include "data/mesh_sample.hpp"
-#include "data/synth.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/mesh/mesh.hpp"
+#include "data/mesh/mesh_labels.hpp"
+#include "data/mesh/mesh_sample.hpp"
+#include "data/synth/synth.hpp"
 #include "fusion/mesh_fusion.hpp"
 
 using namespace terraseg;

@@ -21,12 +21,12 @@
 #include <unordered_map>
 #include <vector>
 
-#include "data/features.hpp"
-#include "data/io.hpp"
-#include "data/log.hpp"
-#include "data/prepare.hpp"
-#include "data/synth.hpp"
-#include "data/voxel.hpp"
+#include "data/geom/features.hpp"
+#include "data/io/io.hpp"
+#include "data/core/log.hpp"
+#include "data/tiles/prepare.hpp"
+#include "data/synth/synth.hpp"
+#include "data/tiles/voxel.hpp"
 
 using namespace terraseg;
 

@@ -34,10 +34,10 @@
 #include <string>
 #include <vector>
 
-#include "data/cli_util.hpp"
-#include "data/error.hpp"
-#include "data/io.hpp"
-#include "data/render.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/core/error.hpp"
+#include "data/io/io.hpp"
+#include "data/synth/render.hpp"
 #include "fusion/ground_border.hpp"
 #include "fusion/pipeline.hpp"
 

@@ -16,10 +16,10 @@
 #include <cstdio>
 #include <string>
 
-#include "data/annotate.hpp"
-#include "data/features.hpp"
-#include "data/log.hpp"
-#include "data/synth.hpp"
+#include "data/label/annotate.hpp"
+#include "data/geom/features.hpp"
+#include "data/core/log.hpp"
+#include "data/synth/synth.hpp"
 
 using namespace terraseg;
 

@@ -7,7 +7,7 @@
 #include <chrono>
 #include <cstdio>
 
-#include "data/cli_util.hpp"
+#include "data/cli/cli_util.hpp"
 #include "model/hierarchy.hpp"
 #include "model/net.hpp"
 #include "train/trainer.hpp"

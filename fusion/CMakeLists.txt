@@ -1,9 +1,4 @@
 # terraseg_fusion: georeferencing (PROJ), ICP variants, ground border, non-rigid field, merge, report.
-terraseg_library(NAME fusion DEPS terraseg_infer PROJ::proj ${TERRASEG_PCL_LIBS})
-get_target_property(_type terraseg_fusion TYPE)
-if(_type STREQUAL "INTERFACE_LIBRARY")
-  set(_scope INTERFACE)
-else()
-  set(_scope PUBLIC)
-endif()
-target_include_directories(terraseg_fusion ${_scope} ${PCL_INCLUDE_DIRS})
+# No LibTorch here: only the binaries that run a model link it.
+terraseg_library(NAME fusion DEPS terraseg_io terraseg_label terraseg_mesh PNG::PNG PROJ::proj ${TERRASEG_PCL_LIBS})
+target_include_directories(terraseg_fusion PUBLIC ${PCL_INCLUDE_DIRS})

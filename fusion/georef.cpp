@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "data/error.hpp"
+#include "data/core/error.hpp"
 
 namespace terraseg::fusion {
 

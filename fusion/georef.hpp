@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "data/config.hpp"
-#include "data/point_cloud.hpp"
+#include "data/core/config.hpp"
+#include "data/core/point_cloud.hpp"
 
 namespace terraseg::fusion {
 

@@ -7,7 +7,7 @@
 #include <memory>
 #include <vector>
 
-#include "data/config.hpp"
+#include "data/core/config.hpp"
 #include "fusion/footprint.hpp"
 
 namespace terraseg::fusion {

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include "data/atomic_file.hpp"
-#include "data/error.hpp"
+#include "data/core/atomic_file.hpp"
+#include "data/core/error.hpp"
 
 namespace terraseg::fusion {
 

@@ -6,7 +6,7 @@
 #include <random>
 #include <unordered_map>
 
-#include "data/error.hpp"
+#include "data/core/error.hpp"
 #include "fusion/kdtree.hpp"
 
 namespace terraseg::fusion {

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "data/config.hpp"
+#include "data/core/config.hpp"
 
 namespace terraseg::fusion {
 

@@ -5,7 +5,7 @@
 #include <pcl/registration/gicp.h>
 #include <pcl/registration/icp.h>
 
-#include "data/error.hpp"
+#include "data/core/error.hpp"
 #include "fusion/icp.hpp"
 
 namespace terraseg::fusion {

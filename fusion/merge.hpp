@@ -5,7 +5,7 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "data/config.hpp"
+#include "data/core/config.hpp"
 #include "fusion/footprint.hpp"
 
 namespace terraseg::fusion {

@@ -8,9 +8,9 @@
 #include <cstdio>
 #include <sstream>
 
-#include "data/error.hpp"
-#include "data/log.hpp"
-#include "data/neighbors.hpp"
+#include "data/core/error.hpp"
+#include "data/core/log.hpp"
+#include "data/geom/neighbors.hpp"
 #include "fusion/ground_border.hpp"
 #include "fusion/report.hpp"
 

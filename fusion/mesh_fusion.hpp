@@ -22,10 +22,10 @@
 #include <string>
 #include <vector>
 
-#include "data/config.hpp"
-#include "data/ground_filter.hpp"
-#include "data/mesh.hpp"
-#include "data/mesh_sample.hpp"
+#include "data/core/config.hpp"
+#include "data/label/ground_filter.hpp"
+#include "data/mesh/mesh.hpp"
+#include "data/mesh/mesh_sample.hpp"
 #include "fusion/pipeline.hpp"
 
 namespace terraseg::fusion {

@@ -8,9 +8,9 @@
 #include <cmath>
 #include <sstream>
 
-#include "data/error.hpp"
-#include "data/io.hpp"
-#include "data/log.hpp"
+#include "data/core/error.hpp"
+#include "data/io/io.hpp"
+#include "data/core/log.hpp"
 #include "fusion/heatmap.hpp"
 #include "fusion/report.hpp"
 

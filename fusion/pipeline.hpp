@@ -18,9 +18,9 @@
 #include <string>
 #include <vector>
 
-#include "data/config.hpp"
-#include "data/ground_filter.hpp"
-#include "data/point_cloud.hpp"
+#include "data/core/config.hpp"
+#include "data/label/ground_filter.hpp"
+#include "data/core/point_cloud.hpp"
 #include "fusion/footprint.hpp"
 #include "fusion/georef.hpp"
 #include "fusion/ground_border.hpp"

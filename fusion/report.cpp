@@ -5,8 +5,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "data/atomic_file.hpp"
-#include "data/error.hpp"
+#include "data/core/atomic_file.hpp"
+#include "data/core/error.hpp"
 
 #include <yaml-cpp/yaml.h>
 

@@ -6,7 +6,7 @@
 #include <array>
 #include <cmath>
 
-#include "data/error.hpp"
+#include "data/core/error.hpp"
 
 namespace terraseg::fusion {
 

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "data/error.hpp"
+#include "data/core/error.hpp"
 #include "infer/permutohedral.hpp"
 
 namespace terraseg {

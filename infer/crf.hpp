@@ -15,7 +15,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "data/config.hpp"
+#include "data/core/config.hpp"
 
 namespace terraseg {
 

@@ -6,7 +6,7 @@
 #include <numeric>
 #include <unordered_map>
 
-#include "data/error.hpp"
+#include "data/core/error.hpp"
 #include "infer/postprocess.hpp"
 
 namespace terraseg {

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "data/error.hpp"
+#include "data/core/error.hpp"
 
 namespace terraseg {
 

@@ -8,7 +8,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
-#include "data/error.hpp"
+#include "data/core/error.hpp"
 
 namespace terraseg {
 

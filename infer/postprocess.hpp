@@ -20,9 +20,9 @@
 #include <string>
 #include <vector>
 
-#include "data/classes.hpp"
-#include "data/config.hpp"
-#include "data/point_cloud.hpp"
+#include "data/core/classes.hpp"
+#include "data/core/config.hpp"
+#include "data/core/point_cloud.hpp"
 #include "infer/crf.hpp"
 
 namespace terraseg {

@@ -14,10 +14,10 @@
 #include <sstream>
 #include <thread>
 
-#include "data/error.hpp"
-#include "data/io.hpp"
-#include "data/log.hpp"
-#include "data/voxel.hpp"
+#include "data/core/error.hpp"
+#include "data/io/io.hpp"
+#include "data/core/log.hpp"
+#include "data/tiles/voxel.hpp"
 #include "infer/tile_planner.hpp"
 #include "infer/writeback.hpp"
 #include "model/hierarchy.hpp"

@@ -22,8 +22,8 @@
 #include <cstdint>
 #include <string>
 
-#include "data/classes.hpp"
-#include "data/config.hpp"
+#include "data/core/classes.hpp"
+#include "data/core/config.hpp"
 #include "infer/postprocess.hpp"
 
 namespace terraseg {

@@ -5,8 +5,8 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "data/error.hpp"
-#include "data/voxel.hpp"
+#include "data/core/error.hpp"
+#include "data/tiles/voxel.hpp"
 
 namespace terraseg {
 

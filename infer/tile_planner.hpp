@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "data/point_cloud.hpp"
-#include "data/voxel.hpp"
+#include "data/core/point_cloud.hpp"
+#include "data/tiles/voxel.hpp"
 
 namespace terraseg {
 

@@ -13,10 +13,10 @@
 #include <filesystem>
 #include <vector>
 
-#include "data/atomic_file.hpp"
-#include "data/error.hpp"
-#include "data/io.hpp"
-#include "data/log.hpp"
+#include "data/core/atomic_file.hpp"
+#include "data/core/error.hpp"
+#include "data/io/io.hpp"
+#include "data/core/log.hpp"
 
 namespace terraseg {
 

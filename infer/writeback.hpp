@@ -20,7 +20,7 @@
 #include <cstdint>
 #include <string>
 
-#include "data/classes.hpp"
+#include "data/core/classes.hpp"
 
 namespace terraseg {
 

@@ -1,2 +1,2 @@
-# terraseg_model: U-Net modules, G/S hierarchy, checkpoints, metrics.
-terraseg_library(NAME model DEPS terraseg_data ${TORCH_LIBRARIES})
+# terraseg_model: U-Net modules, G/S hierarchy, checkpoints.
+terraseg_library(NAME model DEPS terraseg_voxel ${TORCH_LIBRARIES})

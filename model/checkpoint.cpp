@@ -11,8 +11,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "data/atomic_file.hpp"
-#include "data/error.hpp"
+#include "data/core/atomic_file.hpp"
+#include "data/core/error.hpp"
 
 namespace fs = std::filesystem;
 

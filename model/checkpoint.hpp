@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "data/classes.hpp"
-#include "data/voxel.hpp"
+#include "data/core/classes.hpp"
+#include "data/tiles/voxel.hpp"
 #include "model/features_norm.hpp"
 #include "model/net_config.hpp"
 

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "data/error.hpp"
+#include "data/core/error.hpp"
 
 namespace terraseg {
 

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "data/voxel.hpp"
+#include "data/tiles/voxel.hpp"
 
 namespace terraseg {
 

@@ -4,7 +4,7 @@
 #include <filesystem>
 #include <thread>
 
-#include "data/error.hpp"
+#include "data/core/error.hpp"
 #include "model/net.hpp"
 
 namespace F = torch::nn::functional;

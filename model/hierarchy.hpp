@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "data/voxel.hpp"
+#include "data/tiles/voxel.hpp"
 #include "model/checkpoint.hpp"
 
 namespace terraseg {

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "data/voxel.hpp"
+#include "data/tiles/voxel.hpp"
 #include "model/checkpoint.hpp"
 #include "model/net_config.hpp"
 

@@ -3,7 +3,7 @@
 #pragma once
 #include <string>
 
-#include "data/config.hpp"
+#include "data/core/config.hpp"
 
 namespace terraseg {
 

@@ -5,8 +5,8 @@
 #pragma once
 #include <cstdint>
 
-#include "data/config.hpp"
-#include "data/voxel.hpp"
+#include "data/core/config.hpp"
+#include "data/tiles/voxel.hpp"
 
 namespace terraseg {
 

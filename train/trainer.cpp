@@ -12,11 +12,11 @@
 #include <random>
 #include <sstream>
 
-#include "data/atomic_file.hpp"
-#include "data/error.hpp"
-#include "data/log.hpp"
-#include "data/metrics.hpp"
-#include "data/tiles_h5.hpp"
+#include "data/core/atomic_file.hpp"
+#include "data/core/error.hpp"
+#include "data/core/log.hpp"
+#include "data/label/metrics.hpp"
+#include "data/tiles/tiles_h5.hpp"
 #include "model/checkpoint.hpp"
 #include "model/hierarchy.hpp"
 #include "model/net.hpp"

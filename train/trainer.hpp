@@ -14,10 +14,10 @@
 #include <string>
 #include <vector>
 
-#include "data/classes.hpp"
-#include "data/config.hpp"
-#include "data/metrics.hpp"
-#include "data/voxel.hpp"
+#include "data/core/classes.hpp"
+#include "data/core/config.hpp"
+#include "data/label/metrics.hpp"
+#include "data/tiles/voxel.hpp"
 #include "model/hierarchy.hpp"
 #include "model/net_config.hpp"
 #include "train/augment.hpp"

@@ -7,13 +7,15 @@
 #include <cstdio>
 #include <iostream>
 
-#include "data/annotate.hpp"
-#include "data/cli_util.hpp"
-#include "data/io.hpp"
+#include "data/label/annotate.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/io/io.hpp"
+#include "data/mesh/mesh_sample.hpp"
 
 using namespace terraseg;
 
 int main(int argc, char** argv) {
+  terraseg::enable_mesh_inputs();  // mesh inputs are sampled to points
   CLI::App app{"terraseg-annotate: rule-based ground / building / tree labels (the published workflow)"};
   app.name("terraseg-annotate");
   cli::CommonOptions common;

@@ -11,13 +11,15 @@
 #include <fstream>
 #include <iostream>
 
-#include "data/atomic_file.hpp"
-#include "data/cli_util.hpp"
-#include "data/crop.hpp"
+#include "data/core/atomic_file.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/geom/crop.hpp"
+#include "data/mesh/mesh_sample.hpp"
 
 using namespace terraseg;
 
 int main(int argc, char** argv) {
+  terraseg::enable_mesh_inputs();  // mesh inputs are sampled to points
   CLI::App app{"terraseg-crop: crop a cloud to a box / polygon / half, optionally without outliers"};
   app.name("terraseg-crop");
   cli::CommonOptions common;

@@ -12,16 +12,18 @@
 #include <iostream>
 #include <map>
 
-#include "data/atomic_file.hpp"
-#include "data/classes.hpp"
-#include "data/ground_filter.hpp"
-#include "data/cli_util.hpp"
-#include "data/io.hpp"
-#include "data/metrics.hpp"
+#include "data/core/atomic_file.hpp"
+#include "data/core/classes.hpp"
+#include "data/label/ground_filter.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/io/io.hpp"
+#include "data/label/metrics.hpp"
+#include "data/mesh/mesh_sample.hpp"
 
 using namespace terraseg;
 
 int main(int argc, char** argv) {
+  terraseg::enable_mesh_inputs();  // mesh inputs are sampled to points
   CLI::App app{"terraseg-eval: per-class precision / recall / F1 / IoU of a prediction against a truth cloud"};
   app.name("terraseg-eval");
   std::vector<std::string> truth_paths, pred_paths;

@@ -9,9 +9,9 @@
 #include <limits>
 #include <sstream>
 
-#include "data/cli_util.hpp"
-#include "data/io.hpp"
-#include "data/ply_io.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/io/io.hpp"
+#include "data/io/ply_io.hpp"
 
 using namespace terraseg;
 

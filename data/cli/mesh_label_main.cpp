@@ -7,14 +7,16 @@
 #include <chrono>
 #include <cstdio>
 
-#include "data/cli_util.hpp"
-#include "data/io.hpp"
-#include "data/mesh.hpp"
-#include "data/mesh_labels.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/io/io.hpp"
+#include "data/mesh/mesh.hpp"
+#include "data/mesh/mesh_labels.hpp"
+#include "data/mesh/mesh_sample.hpp"
 
 using namespace terraseg;
 
 int main(int argc, char** argv) {
+  terraseg::enable_mesh_inputs();  // mesh inputs are sampled to points
   CLI::App app{"terraseg-mesh-label: labelled points -> labelled meshes + per-class face areas", "terraseg-mesh-label"};
   cli::CommonOptions common;
   cli::add_common(app, common);

@@ -7,15 +7,16 @@
 #include <chrono>
 #include <cstdio>
 
-#include "data/cli_util.hpp"
-#include "data/io.hpp"
-#include "data/log.hpp"
-#include "data/mesh.hpp"
-#include "data/mesh_sample.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/io/io.hpp"
+#include "data/core/log.hpp"
+#include "data/mesh/mesh.hpp"
+#include "data/mesh/mesh_sample.hpp"
 
 using namespace terraseg;
 
 int main(int argc, char** argv) {
+  terraseg::enable_mesh_inputs();  // mesh inputs are sampled to points
   CLI::App app{"terraseg-mesh-sample: sample a textured mesh to a point cloud", "terraseg-mesh-sample"};
   cli::CommonOptions common;
   cli::add_common(app, common);

@@ -2,12 +2,14 @@
 // Point clouds -> voxel tiles (rotation/thinning augmentation) in an HDF5 tile store.
 #include <cstdio>
 
-#include "data/cli_util.hpp"
-#include "data/prepare.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/tiles/prepare.hpp"
+#include "data/mesh/mesh_sample.hpp"
 
 using namespace terraseg;
 
 int main(int argc, char** argv) {
+  terraseg::enable_mesh_inputs();  // mesh inputs are sampled to points
   return cli::run("terraseg-prepare", [&]() {
     CLI::App app("terraseg-prepare: point clouds -> voxel tiles in an HDF5 tile store (docs/tiles_h5.md)",
                  "terraseg-prepare");

@@ -1,12 +1,14 @@
 // terraseg-render IN --output OUT.png [--view top|oblique] [--color class|rgb|height|error] [--truth T]
 #include <cstdio>
 
-#include "data/cli_util.hpp"
-#include "data/render.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/synth/render.hpp"
+#include "data/mesh/mesh_sample.hpp"
 
 using namespace terraseg;
 
 int main(int argc, char** argv) {
+  terraseg::enable_mesh_inputs();  // mesh inputs are sampled to points
   return cli::run("terraseg-render", [&]() {
     CLI::App app("terraseg-render: PNG picture of a point cloud or of a result's errors", "terraseg-render");
     cli::CommonOptions common;

@@ -2,8 +2,8 @@
 // A procedural labelled city (ASPRS 2 ground, 6 building, 5 tree), streamed to disk.
 #include <cstdio>
 
-#include "data/cli_util.hpp"
-#include "data/synth.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/synth/synth.hpp"
 
 using namespace terraseg;
 

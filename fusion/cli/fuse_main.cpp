@@ -5,14 +5,16 @@
 // writes the fused cloud, the corrected UAV cloud and a JSON report.
 #include <string>
 
-#include "data/cli_util.hpp"
-#include "data/error.hpp"
-#include "data/io.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/core/error.hpp"
+#include "data/io/io.hpp"
 #include "fusion/pipeline.hpp"
+#include "data/mesh/mesh_sample.hpp"
 
 using namespace terraseg;
 
 int main(int argc, char** argv) {
+  terraseg::enable_mesh_inputs();  // mesh inputs are sampled to points
   return cli::run("terraseg-fuse", [&]() {
     CLI::App app("terraseg-fuse: fuse a UAV point cloud into a city point cloud (configs/fuse.yaml lists every option)");
     cli::CommonOptions common;

@@ -10,16 +10,18 @@
 #include <cstdio>
 #include <fstream>
 
-#include "data/atomic_file.hpp"
-#include "data/cli_util.hpp"
-#include "data/error.hpp"
-#include "data/io.hpp"
-#include "data/mesh.hpp"
+#include "data/core/atomic_file.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/core/error.hpp"
+#include "data/io/io.hpp"
+#include "data/mesh/mesh.hpp"
 #include "fusion/mesh_fusion.hpp"
+#include "data/mesh/mesh_sample.hpp"
 
 using namespace terraseg;
 
 int main(int argc, char** argv) {
+  terraseg::enable_mesh_inputs();  // mesh inputs are sampled to points
   CLI::App app{"terraseg-fuse-mesh: fuse a UAV mesh into a city mesh (configs/fuse-mesh.yaml lists every option)",
                "terraseg-fuse-mesh"};
   cli::CommonOptions common;

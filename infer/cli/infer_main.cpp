@@ -3,15 +3,17 @@
 #include <filesystem>
 #include <iostream>
 
-#include "data/cli_util.hpp"
-#include "data/error.hpp"
-#include "data/log.hpp"
+#include "data/cli/cli_util.hpp"
+#include "data/core/error.hpp"
+#include "data/core/log.hpp"
 #include "infer/runner.hpp"
 #include "model/hierarchy.hpp"
+#include "data/mesh/mesh_sample.hpp"
 
 using namespace terraseg;
 
 int main(int argc, char** argv) {
+  terraseg::enable_mesh_inputs();  // mesh inputs are sampled to points
   return cli::run("terraseg-infer", [&]() -> int {
     CLI::App app{"Segment an aerial point cloud (LAS/PLY) into ground (2), building (6), tree (5); "
                  "1 = not labelled. Every input field is kept; only the classification changes."};

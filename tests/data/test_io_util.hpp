@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "data/error.hpp"
-#include "data/io.hpp"
+#include "data/core/error.hpp"
+#include "data/io/io.hpp"
 
 namespace terraseg::test {
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "data/mesh.hpp"
+#include "data/mesh/mesh.hpp"
 #include "test_support.hpp"
 
 namespace terraseg::test {

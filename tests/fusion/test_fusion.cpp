@@ -7,8 +7,8 @@
 #include <fstream>
 #include <random>
 
-#include "data/error.hpp"
-#include "data/io.hpp"
+#include "data/core/error.hpp"
+#include "data/io/io.hpp"
 #include "fusion/footprint.hpp"
 #include "fusion/georef.hpp"
 #include "fusion/ground_border.hpp"

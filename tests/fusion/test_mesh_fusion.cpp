@@ -8,8 +8,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "data/error.hpp"
-#include "data/mesh.hpp"
+#include "data/core/error.hpp"
+#include "data/mesh/mesh.hpp"
 #include "fusion/mesh_fusion.hpp"
 #include "test_support.hpp"
 

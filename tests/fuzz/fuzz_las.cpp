@@ -6,8 +6,8 @@
 #include <cstdlib>
 #include <string>
 
-#include "data/error.hpp"
-#include "data/las_io.hpp"
+#include "data/core/error.hpp"
+#include "data/io/las_io.hpp"
 #include "fuzz_common.hpp"
 
 using namespace terraseg;

@@ -3,8 +3,8 @@
 #include <cstdlib>
 #include <string>
 
-#include "data/error.hpp"
-#include "data/ply_io.hpp"
+#include "data/core/error.hpp"
+#include "data/io/ply_io.hpp"
 #include "fuzz_common.hpp"
 
 using namespace terraseg;

@@ -6,9 +6,9 @@
 #include <filesystem>
 #include <string>
 
-#include "data/error.hpp"
-#include "data/las_io.hpp"
-#include "data/ply_io.hpp"
+#include "data/core/error.hpp"
+#include "data/io/las_io.hpp"
+#include "data/io/ply_io.hpp"
 
 using namespace terraseg;
 namespace fs = std::filesystem;

@@ -10,8 +10,8 @@
 #include <fstream>
 #include <random>
 
-#include "data/io.hpp"
-#include "data/voxel.hpp"
+#include "data/io/io.hpp"
+#include "data/tiles/voxel.hpp"
 #include "infer/runner.hpp"
 #include "infer/writeback.hpp"
 #include "model/hierarchy.hpp"

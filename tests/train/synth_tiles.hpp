@@ -6,7 +6,7 @@
 #include <random>
 #include <vector>
 
-#include "data/voxel.hpp"
+#include "data/tiles/voxel.hpp"
 
 namespace terraseg::test {
 

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "data/tiles_h5.hpp"
+#include "data/tiles/tiles_h5.hpp"
 #include "synth_tiles.hpp"
 #include "test_support.hpp"
 

@@ -5,7 +5,7 @@
 // RUN/best is the checkpoint to use for inference; see train/trainer.hpp.
 #include <filesystem>
 
-#include "data/cli_util.hpp"
+#include "data/cli/cli_util.hpp"
 #include "model/checkpoint.hpp"
 #include "train/trainer.hpp"
 

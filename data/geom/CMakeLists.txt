@@ -1,0 +1,1 @@
+terraseg_library(NAME geom DEPS terraseg_io nanoflann::nanoflann OpenMP::OpenMP_CXX)

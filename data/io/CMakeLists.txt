@@ -1,0 +1,1 @@
+terraseg_library(NAME io DEPS terraseg_core)

@@ -1,0 +1,1229 @@
+#include "data/io/las_io.hpp"
+
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <map>
+#include <set>
+
+#include "data/core/atomic_file.hpp"
+#include "data/core/error.hpp"
+#include "data/core/log.hpp"
+
+namespace terraseg::las {
+namespace {
+
+// ---------------------------------------------------------------- bytes
+// LAS is little endian; this code assumes a little-endian host (x86, ARM).
+template <class T>
+T ld(const uint8_t* p) {
+  T v;
+  std::memcpy(&v, p, sizeof(T));
+  return v;
+}
+template <class T>
+void st(uint8_t* p, T v) {
+  std::memcpy(p, &v, sizeof(T));
+}
+std::string fixed_str(const uint8_t* p, size_t n) {
+  size_t k = 0;
+  while (k < n && p[k]) ++k;
+  return std::string(reinterpret_cast<const char*>(p), k);
+}
+void put_str(uint8_t* p, size_t n, const std::string& s) {
+  std::memset(p, 0, n);
+  std::memcpy(p, s.data(), std::min(n, s.size()));
+}
+std::string lower(std::string s) {
+  for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+constexpr int kExtraTypeSize[11] = {0, 1, 1, 2, 2, 4, 4, 8, 8, 4, 8};
+const char* kLazHelp =
+    "LAZ-compressed point data is not supported; decompress it first, e.g. "
+    "`laszip -i FILE.laz -o FILE.las` or `pdal translate FILE.laz FILE.las`";
+
+double read_typed(const uint8_t* p, int type) {
+  switch (type) {
+    case 1: return p[0];
+    case 2: return static_cast<int8_t>(p[0]);
+    case 3: return ld<uint16_t>(p);
+    case 4: return ld<int16_t>(p);
+    case 5: return ld<uint32_t>(p);
+    case 6: return ld<int32_t>(p);
+    case 7: return static_cast<double>(ld<uint64_t>(p));
+    case 8: return static_cast<double>(ld<int64_t>(p));
+    case 9: return ld<float>(p);
+    case 10: return ld<double>(p);
+    default: return 0.0;
+  }
+}
+template <class T>
+T clamp_round(double v) {
+  if (!(v == v)) return 0;
+  double r = std::nearbyint(v);
+  if (r < static_cast<double>(std::numeric_limits<T>::lowest())) return std::numeric_limits<T>::lowest();
+  if (r > static_cast<double>(std::numeric_limits<T>::max())) return std::numeric_limits<T>::max();
+  return static_cast<T>(r);
+}
+void write_typed(uint8_t* p, int type, double v) {
+  switch (type) {
+    case 1: p[0] = clamp_round<uint8_t>(v); break;
+    case 2: p[0] = static_cast<uint8_t>(clamp_round<int8_t>(v)); break;
+    case 3: st(p, clamp_round<uint16_t>(v)); break;
+    case 4: st(p, clamp_round<int16_t>(v)); break;
+    case 5: st(p, clamp_round<uint32_t>(v)); break;
+    case 6: st(p, clamp_round<int32_t>(v)); break;
+    case 7: st(p, v <= 0 ? uint64_t(0) : v >= 1.8446744073709552e19 ? ~uint64_t(0) : static_cast<uint64_t>(std::nearbyint(v))); break;
+    case 8: st(p, v <= -9.2233720368547758e18 ? std::numeric_limits<int64_t>::min() : v >= 9.2233720368547758e18 ? std::numeric_limits<int64_t>::max() : static_cast<int64_t>(std::nearbyint(v))); break;
+    case 9: st(p, static_cast<float>(v)); break;
+    case 10: st(p, v); break;
+    default: break;
+  }
+}
+
+// ---------------------------------------------------------------- WKT
+struct WktNode {
+  std::string key;
+  std::vector<std::string> args;  // quoted strings and bare tokens, in order
+  std::vector<WktNode> children;
+  const WktNode* child(std::initializer_list<const char*> keys) const {
+    for (const auto& c : children)
+      for (const char* k : keys)
+        if (c.key == k) return &c;
+    return nullptr;
+  }
+};
+
+struct WktParser {
+  const std::string& s;
+  size_t i = 0;
+  void ws() {
+    while (i < s.size() && std::isspace(static_cast<unsigned char>(s[i]))) ++i;
+  }
+  bool node(WktNode& n, int depth) {
+    if (depth > 48) return false;
+    ws();
+    size_t b = i;
+    while (i < s.size() && (std::isalnum(static_cast<unsigned char>(s[i])) || s[i] == '_')) ++i;
+    if (i == b) return false;
+    n.key = s.substr(b, i - b);
+    for (auto& c : n.key) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    ws();
+    if (i >= s.size() || (s[i] != '[' && s[i] != '(')) return true;  // bare keyword
+    ++i;
+    while (true) {
+      ws();
+      if (i >= s.size()) return false;
+      if (s[i] == ']' || s[i] == ')') {
+        ++i;
+        return true;
+      }
+      if (s[i] == '"') {
+        std::string v;
+        ++i;
+        while (i < s.size()) {
+          if (s[i] == '"') {
+            if (i + 1 < s.size() && s[i + 1] == '"') {
+              v += '"';
+              i += 2;
+              continue;
+            }
+            break;
+          }
+          v += s[i++];
+        }
+        if (i >= s.size()) return false;
+        ++i;
+        n.args.push_back(v);
+      } else {
+        size_t save = i;
+        WktNode c;
+        size_t b2 = i;
+        while (i < s.size() && (std::isalnum(static_cast<unsigned char>(s[i])) || s[i] == '_')) ++i;
+        size_t e2 = i;
+        ws();
+        if (e2 > b2 && i < s.size() && (s[i] == '[' || s[i] == '(')) {
+          i = save;
+          if (!node(c, depth + 1)) return false;
+          n.children.push_back(std::move(c));
+        } else {
+          i = save;
+          size_t b3 = i;
+          while (i < s.size() && s[i] != ',' && s[i] != ']' && s[i] != ')') ++i;
+          std::string tok = s.substr(b3, i - b3);
+          while (!tok.empty() && std::isspace(static_cast<unsigned char>(tok.back()))) tok.pop_back();
+          n.args.push_back(tok);
+        }
+      }
+      ws();
+      if (i < s.size() && s[i] == ',') ++i;
+    }
+  }
+};
+
+struct UnitInfo {
+  bool known = false;
+  LinearUnit unit = LinearUnit::metre;
+};
+
+UnitInfo unit_of_node(const WktNode* n) {
+  UnitInfo u;
+  if (!n) return u;
+  double f = 0;
+  if (n->args.size() >= 2) f = std::strtod(n->args[1].c_str(), nullptr);
+  std::string name = n->args.empty() ? "" : n->args[0];
+  LinearUnit lu = unit_from_name(name, f);
+  if (lu != LinearUnit::unknown) {
+    u.known = true;
+    u.unit = lu;
+  }
+  return u;
+}
+
+// Linear unit of a CRS node: its own UNIT/LENGTHUNIT, else the first axis' one.
+UnitInfo crs_node_unit(const WktNode* n) {
+  if (!n) return {};
+  if (const WktNode* u = n->child({"UNIT", "LENGTHUNIT"})) return unit_of_node(u);
+  for (const auto& c : n->children)
+    if (c.key == "AXIS")
+      if (const WktNode* u = c.child({"UNIT", "LENGTHUNIT"})) return unit_of_node(u);
+  return {};
+}
+
+int epsg_of_node(const WktNode* n) {
+  if (!n) return 0;
+  for (const auto& c : n->children)
+    if ((c.key == "AUTHORITY" || c.key == "ID") && c.args.size() >= 2 && lower(c.args[0]) == "epsg")
+      return std::atoi(c.args[1].c_str());
+  return 0;
+}
+
+struct CrsParse {
+  Crs crs;
+  bool h_known = false, v_known = false;
+};
+
+CrsParse parse_wkt(const std::string& wkt) {
+  CrsParse out;
+  out.crs.wkt = wkt;
+  WktNode root;
+  WktParser p{wkt};
+  if (!p.node(root, 0)) return out;
+  const WktNode* horiz = &root;
+  const WktNode* vert = nullptr;
+  if (root.key == "COMPD_CS" || root.key == "COMPOUNDCRS") {
+    horiz = nullptr;
+    for (const auto& c : root.children) {
+      if (!horiz && (c.key == "PROJCS" || c.key == "PROJCRS" || c.key == "PROJECTEDCRS" || c.key == "GEOGCS" ||
+                     c.key == "GEOGCRS" || c.key == "GEODCRS" || c.key == "GEOCCS" || c.key == "GEOGRAPHICCRS"))
+        horiz = &c;
+      if (!vert && (c.key == "VERT_CS" || c.key == "VERTCRS" || c.key == "VERTICALCRS")) vert = &c;
+    }
+    if (!root.args.empty()) out.crs.name = root.args[0];
+  } else if (root.key == "VERT_CS" || root.key == "VERTCRS") {
+    vert = &root;
+    horiz = nullptr;
+  }
+  if (horiz) {
+    if (out.crs.name.empty() && !horiz->args.empty()) out.crs.name = horiz->args[0];
+    out.crs.epsg = epsg_of_node(horiz);
+    bool geographic = horiz->key.rfind("GEOG", 0) == 0 || horiz->key == "GEODCRS";
+    if (!geographic) {
+      UnitInfo u = crs_node_unit(horiz);
+      if (u.known) {
+        out.h_known = true;
+        out.crs.horizontal_units = u.unit;
+      }
+    }
+  }
+  if (out.crs.epsg == 0 && horiz != &root) out.crs.epsg = epsg_of_node(&root);
+  if (vert) {
+    UnitInfo u = crs_node_unit(vert);
+    if (u.known) {
+      out.v_known = true;
+      out.crs.vertical_units = u.unit;
+    }
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- GeoTIFF
+LinearUnit geotiff_unit(int code) {
+  switch (code) {
+    case 9001: return LinearUnit::metre;
+    case 9002: return LinearUnit::foot_international;
+    case 9003: return LinearUnit::foot_us;
+    default: return LinearUnit::unknown;
+  }
+}
+
+CrsParse parse_geotiff(const std::vector<uint8_t>& keys, const std::vector<uint8_t>* ascii) {
+  CrsParse out;
+  size_t nshort = keys.size() / 2;
+  if (nshort < 4) return out;
+  auto k = [&](size_t i) { return ld<uint16_t>(keys.data() + 2 * i); };
+  size_t nkeys = k(3);
+  auto ascii_at = [&](size_t off, size_t count) -> std::string {
+    if (!ascii || off >= ascii->size()) return "";
+    count = std::min(count, ascii->size() - off);
+    std::string s(reinterpret_cast<const char*>(ascii->data()) + off, count);
+    size_t bar = s.find('|');
+    if (bar != std::string::npos) s.resize(bar);
+    size_t z = s.find('\0');
+    if (z != std::string::npos) s.resize(z);
+    return s;
+  };
+  int proj = 0, geog = 0, hunit = 0, vunit = 0;
+  std::string pcs_cit, gt_cit, geog_cit;
+  for (size_t e = 0; e < nkeys && 4 + 4 * e + 3 < nshort; ++e) {
+    size_t b = 4 + 4 * e;
+    uint16_t id = k(b), loc = k(b + 1), cnt = k(b + 2), val = k(b + 3);
+    if (loc == 0) {
+      if (id == 3072) proj = val;
+      if (id == 2048) geog = val;
+      if (id == 3076) hunit = val;
+      if (id == 4099) vunit = val;
+    } else if (loc == 34737) {
+      if (id == 3073) pcs_cit = ascii_at(val, cnt);
+      if (id == 1026) gt_cit = ascii_at(val, cnt);
+      if (id == 2049) geog_cit = ascii_at(val, cnt);
+    }
+  }
+  if (proj > 0 && proj < 32767)
+    out.crs.epsg = proj;
+  else if (geog > 0 && geog < 32767 && proj == 0)
+    out.crs.epsg = geog;
+  out.crs.name = !pcs_cit.empty() ? pcs_cit : !gt_cit.empty() ? gt_cit : geog_cit;
+  if (out.crs.name.empty() && out.crs.epsg) out.crs.name = "EPSG:" + std::to_string(out.crs.epsg);
+  LinearUnit hu = geotiff_unit(hunit);
+  if (hu != LinearUnit::unknown) {
+    out.h_known = true;
+    out.crs.horizontal_units = hu;
+  }
+  LinearUnit vu = geotiff_unit(vunit);
+  if (vu != LinearUnit::unknown) {
+    out.v_known = true;
+    out.crs.vertical_units = vu;
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- extra bytes
+struct ExtraIn {
+  int offset = 0;  // within the record
+  int type = 1;    // 1..10
+  double scale = 1, off = 0;
+};
+
+// Parses LASF_Spec 4 descriptors into ExtraDims + byte layout; bytes of the
+// record not described become u8 dims so the record keeps its size.
+void parse_extra_bytes(const std::vector<uint8_t>* vlr, int std_len, int rec_len, std::vector<ExtraDim>& dims,
+                       std::vector<ExtraIn>& layout) {
+  int pos = std_len;
+  std::set<std::string> used;
+  auto unique_name = [&](std::string n) {
+    if (n.empty()) n = "extra";
+    std::string b = n;
+    for (int k = 2; used.count(n); ++k) n = b + "_" + std::to_string(k);
+    used.insert(n);
+    return n;
+  };
+  auto add = [&](const std::string& name, const std::string& desc, int type, double scale, double off) {
+    ExtraDim d;
+    d.name = unique_name(name);
+    d.description = desc;
+    d.las_type = static_cast<uint8_t>(type);
+    d.scale = scale;
+    d.offset = off;
+    dims.push_back(std::move(d));
+    layout.push_back({pos, type, scale, off});
+    pos += kExtraTypeSize[type];
+  };
+  if (vlr) {
+    size_t n = vlr->size() / 192;
+    for (size_t k = 0; k < n; ++k) {
+      const uint8_t* d = vlr->data() + 192 * k;
+      int type = d[2], opt = d[3];
+      std::string name = fixed_str(d + 4, 32), desc = fixed_str(d + 160, 32);
+      if (type == 0) {  // undocumented: `opt` bytes
+        for (int b = 0; b < opt; ++b) {
+          if (pos + 1 > rec_len) return;
+          add(opt == 1 ? name : name + "[" + std::to_string(b) + "]", desc, 1, 1.0, 0.0);
+        }
+        continue;
+      }
+      if (type > 30) return;  // unknown type: the rest is exposed below
+      int base = type <= 10 ? type : (type - 11) % 10 + 1;
+      int count = type <= 10 ? 1 : (type - 11) / 10 + 2;
+      for (int c = 0; c < count; ++c) {
+        if (pos + kExtraTypeSize[base] > rec_len) return;
+        double scale = (opt & 8) ? ld<double>(d + 112 + 8 * c) : 1.0;
+        double off = (opt & 16) ? ld<double>(d + 136 + 8 * c) : 0.0;
+        if (!std::isfinite(scale) || scale == 0) scale = 1.0;
+        if (!std::isfinite(off)) off = 0.0;
+        add(count == 1 ? name : name + "[" + std::to_string(c) + "]", desc, base, scale, off);
+      }
+    }
+  }
+}
+
+// Bytes past the described ones become u8 dims (kept on a round trip) when
+// there are at most 16 per point; more are dropped with a warning, since one
+// double per byte and point would multiply the memory of a large file.
+void parse_extra_bytes_all(const std::string& path, const std::vector<uint8_t>* vlr, int std_len, int rec_len,
+                           std::vector<ExtraDim>& dims, std::vector<ExtraIn>& layout) {
+  parse_extra_bytes(vlr, std_len, rec_len, dims, layout);
+  int pos = layout.empty() ? std_len : layout.back().offset + kExtraTypeSize[layout.back().type];
+  if (rec_len - pos > 16) {
+    log::warn(path + ": " + std::to_string(rec_len - pos) +
+              " undescribed extra bytes per point (no extra-bytes VLR entry) are ignored");
+    return;
+  }
+  while (pos < rec_len) {
+    ExtraDim d;
+    d.name = "unnamed_extra_byte_" + std::to_string(pos - std_len);
+    d.las_type = 1;
+    dims.push_back(std::move(d));
+    layout.push_back({pos, 1, 1.0, 0.0});
+    ++pos;
+  }
+}
+
+// ---------------------------------------------------------------- reader
+struct Layout {
+  int fmt = 0;
+  bool legacy = true;  // formats 0-5
+  int gps = -1, rgb = -1, nir = -1;
+};
+Layout layout_of(int fmt) {
+  Layout l;
+  l.fmt = fmt;
+  l.legacy = fmt < 6;
+  switch (fmt) {
+    case 1: l.gps = 20; break;
+    case 2: l.rgb = 20; break;
+    case 3: l.gps = 20; l.rgb = 28; break;
+    case 6: l.gps = 22; break;
+    case 7: l.gps = 22; l.rgb = 30; break;
+    case 8: l.gps = 22; l.rgb = 30; l.nir = 36; break;
+    default: break;
+  }
+  return l;
+}
+
+class LasReader final : public PointReader {
+ public:
+  explicit LasReader(const std::string& path) : path_(path) {
+    try {
+      open();
+    } catch (...) {
+      if (f_) std::fclose(f_);  // the destructor does not run when a constructor throws
+      f_ = nullptr;
+      throw;
+    }
+  }
+  ~LasReader() override {
+    if (f_) std::fclose(f_);
+  }
+  const CloudHeader& header() const override { return hdr_; }
+
+  size_t read(PointCloud& chunk, size_t max_points) override {
+    size_t n = static_cast<size_t>(std::min<uint64_t>(max_points, count_ - next_));
+    prepare(chunk, n);
+    if (n == 0) return 0;
+    decode_into(chunk, 0, n);
+    return n;
+  }
+  void rewind() override {
+    next_ = 0;
+    seek(data_offset_);
+  }
+  uint64_t count() const { return count_; }
+  // Allocates every column of `c` at n points (prototype metadata).
+  void prepare(PointCloud& c, size_t n) const {
+    c.origin = hdr_.prototype.origin;
+    c.crs = hdr_.prototype.crs;
+    c.las = hdr_.prototype.las;
+    c.xyz.resize(n);
+    c.intensity.resize(n);
+    c.classification.resize(n);
+    c.return_number.resize(n);
+    c.number_of_returns.resize(n);
+    c.flags.resize(n);
+    c.user_data.resize(n);
+    c.scan_angle.resize(n);
+    c.point_source_id.resize(n);
+    if (lay_.gps >= 0) c.gps_time.resize(n); else c.gps_time.clear();
+    if (lay_.rgb >= 0) c.rgb.resize(n); else c.rgb.clear();
+    if (lay_.nir >= 0) c.nir.resize(n); else c.nir.clear();
+    c.extra.resize(hdr_.prototype.extra.size());
+    for (size_t k = 0; k < c.extra.size(); ++k) {
+      const ExtraDim& p = hdr_.prototype.extra[k];
+      c.extra[k].name = p.name;
+      c.extra[k].description = p.description;
+      c.extra[k].las_type = p.las_type;
+      c.extra[k].scale = p.scale;
+      c.extra[k].offset = p.offset;
+      c.extra[k].values.resize(n);
+    }
+  }
+  // Reads the next n records into c at [at, at+n).
+  void decode_into(PointCloud& c, size_t at, size_t n) {
+    buf_.resize(n * rec_len_);
+    size_t got = std::fread(buf_.data(), 1, buf_.size(), f_);
+    if (got != buf_.size())
+      throw Error(path_, "file is truncated: point " + std::to_string(next_ + got / rec_len_) + " of " +
+                             std::to_string(count_) + " is missing");
+    const uint8_t* p = buf_.data();
+    const double sx = hdr_.prototype.las.scale.x(), sy = hdr_.prototype.las.scale.y(),
+                 sz = hdr_.prototype.las.scale.z();
+    for (size_t i = 0; i < n; ++i, p += rec_len_) {
+      const size_t j = at + i;
+      c.xyz[j] = Eigen::Vector3f(static_cast<float>((int64_t(ld<int32_t>(p)) - o_[0]) * sx),
+                                 static_cast<float>((int64_t(ld<int32_t>(p + 4)) - o_[1]) * sy),
+                                 static_cast<float>((int64_t(ld<int32_t>(p + 8)) - o_[2]) * sz));
+      c.intensity[j] = ld<uint16_t>(p + 12);
+      const uint8_t b14 = p[14], b15 = p[15];
+      if (lay_.legacy) {
+        c.return_number[j] = b14 & 7;
+        c.number_of_returns[j] = (b14 >> 3) & 7;
+        c.flags[j] = static_cast<uint8_t>(((b15 >> 5) & 7) | (b14 & 0xC0));
+        c.classification[j] = b15 & 31;
+        c.scan_angle[j] = static_cast<int8_t>(p[16]);
+        c.user_data[j] = p[17];
+        c.point_source_id[j] = ld<uint16_t>(p + 18);
+      } else {
+        c.return_number[j] = b14 & 15;
+        c.number_of_returns[j] = b14 >> 4;
+        c.flags[j] = b15;
+        c.classification[j] = p[16];
+        c.user_data[j] = p[17];
+        c.scan_angle[j] = ld<int16_t>(p + 18);
+        c.point_source_id[j] = ld<uint16_t>(p + 20);
+      }
+      if (lay_.gps >= 0) c.gps_time[j] = ld<double>(p + lay_.gps);
+      if (lay_.rgb >= 0)
+        c.rgb[j] = {ld<uint16_t>(p + lay_.rgb), ld<uint16_t>(p + lay_.rgb + 2), ld<uint16_t>(p + lay_.rgb + 4)};
+      if (lay_.nir >= 0) c.nir[j] = ld<uint16_t>(p + lay_.nir);
+      for (size_t k = 0; k < extra_.size(); ++k) {
+        const ExtraIn& e = extra_[k];
+        c.extra[k].values[j] = read_typed(p + e.offset, e.type) * e.scale + e.off;
+      }
+    }
+    next_ += n;
+  }
+
+ private:
+  void seek(uint64_t off) {
+    if (fseeko(f_, static_cast<off_t>(off), SEEK_SET) != 0) throw Error(path_, "cannot seek: " + std::string(std::strerror(errno)));
+  }
+  void read_at(uint64_t off, void* dst, size_t n, const char* what) {
+    if (off + n > fsize_) throw Error(path_, std::string("file is truncated (") + what + " runs past the end)");
+    seek(off);
+    if (std::fread(dst, 1, n, f_) != n) throw Error(path_, std::string("cannot read ") + what);
+  }
+
+  void open() {
+    f_ = std::fopen(path_.c_str(), "rb");
+    if (!f_) throw Error(path_, "cannot open: " + std::string(std::strerror(errno)));
+    struct stat sb;
+    if (fstat(fileno(f_), &sb) != 0) throw Error(path_, "cannot stat");
+    if (S_ISDIR(sb.st_mode)) throw Error(path_, "is a folder, not a LAS file");
+    fsize_ = static_cast<uint64_t>(sb.st_size);
+    uint8_t h[375] = {0};
+    size_t hn = std::fread(h, 1, sizeof h, f_);
+    if (hn >= 4 && std::memcmp(h, "LASF", 4) != 0)
+      throw Error(path_, "not a LAS file (wrong signature, expected \"LASF\")");
+    if (hn < 227)
+      throw Error(path_, "file is truncated (" + std::to_string(fsize_) + " bytes; a LAS header needs at least 227)");
+    LasHeaderInfo& L = hdr_.prototype.las;
+    L.file_source_id = ld<uint16_t>(h + 4);
+    L.global_encoding = ld<uint16_t>(h + 6);
+    std::memcpy(L.project_guid.data(), h + 8, 16);
+    L.version_major = h[24];
+    L.version_minor = h[25];
+    if (L.version_major != 1 || L.version_minor > 4)
+      throw Error(path_, "unsupported LAS version " + std::to_string(L.version_major) + "." +
+                             std::to_string(L.version_minor) + " (supported: 1.0-1.4)");
+    L.system_identifier = fixed_str(h + 26, 32);
+    L.generating_software = fixed_str(h + 58, 32);
+    L.creation_day = ld<uint16_t>(h + 90);
+    L.creation_year = ld<uint16_t>(h + 92);
+    const uint16_t header_size = ld<uint16_t>(h + 94);
+    data_offset_ = ld<uint32_t>(h + 96);
+    const uint32_t nvlr = ld<uint32_t>(h + 100);
+    const uint8_t raw_fmt = h[104];
+    rec_len_ = ld<uint16_t>(h + 105);
+    uint64_t count = ld<uint32_t>(h + 107);
+    for (int a = 0; a < 3; ++a) {
+      L.scale[a] = ld<double>(h + 131 + 8 * a);
+      L.offset[a] = ld<double>(h + 155 + 8 * a);
+    }
+    Eigen::Vector3d hmax(ld<double>(h + 179), ld<double>(h + 195), ld<double>(h + 211));
+    Eigen::Vector3d hmin(ld<double>(h + 187), ld<double>(h + 203), ld<double>(h + 219));
+    const size_t min_hs = L.version_minor >= 4 ? 375 : L.version_minor == 3 ? 235 : 227;
+    if (header_size < min_hs)
+      throw Error(path_, "header size " + std::to_string(header_size) + " is too small for LAS 1." +
+                             std::to_string(L.version_minor) + " (needs " + std::to_string(min_hs) + ")");
+    if (header_size > fsize_ || hn < std::min<size_t>(min_hs, sizeof h))
+      throw Error(path_, "file is truncated (header runs past the end)");
+    uint64_t evlr_start = 0;
+    uint32_t nevlr = 0;
+    if (L.version_minor >= 4) {
+      evlr_start = ld<uint64_t>(h + 235);
+      nevlr = ld<uint32_t>(h + 243);
+      uint64_t c64 = ld<uint64_t>(h + 247);
+      if (c64 != 0 || count == 0) count = c64;
+    }
+    if (data_offset_ < header_size) throw Error(path_, "offset to point data lies inside the header");
+    if (data_offset_ > fsize_)
+      throw Error(path_, "file is truncated (point data should start at byte " + std::to_string(data_offset_) +
+                             " of a " + std::to_string(fsize_) + "-byte file)");
+    for (int a = 0; a < 3; ++a)
+      if (!std::isfinite(L.scale[a]) || !(L.scale[a] >= 1e-10 && L.scale[a] <= 1e6) || !std::isfinite(L.offset[a]) ||
+          std::fabs(L.offset[a]) > 1e15) {
+        char b[96];
+        std::snprintf(b, sizeof b, "invalid scale/offset in the header (scale %g, offset %g)", L.scale[a], L.offset[a]);
+        throw Error(path_, b);
+      }
+
+    // VLRs.
+    bool laszip = false;
+    std::vector<uint8_t> extra_vlr;
+    bool have_extra = false;
+    uint64_t pos = header_size;
+    for (uint32_t k = 0; k < nvlr; ++k) {
+      if (pos + 54 > data_offset_)
+        throw Error(path_, "VLR " + std::to_string(k) + " of " + std::to_string(nvlr) +
+                               " runs into the point data (corrupt header)");
+      uint8_t vh[54];
+      read_at(pos, vh, 54, "VLR header");
+      LasVlr v;
+      v.user_id = fixed_str(vh + 2, 16);
+      v.record_id = ld<uint16_t>(vh + 18);
+      uint16_t len = ld<uint16_t>(vh + 20);
+      v.description = fixed_str(vh + 22, 32);
+      if (pos + 54 + len > data_offset_)
+        throw Error(path_, "VLR " + std::to_string(k) + " runs into the point data (corrupt header)");
+      v.data.resize(len);
+      if (len) read_at(pos + 54, v.data.data(), len, "VLR");
+      pos += 54 + len;
+      if (v.user_id == "laszip encoded") {
+        laszip = true;
+        continue;
+      }
+      if (v.user_id == "LASF_Spec" && v.record_id == 4) {
+        extra_vlr = v.data;
+        have_extra = true;
+        continue;
+      }
+      L.vlrs.push_back(std::move(v));
+    }
+    if ((raw_fmt & 0xC0) || laszip) throw Error(path_, kLazHelp);
+    const int fmt = raw_fmt;
+    if (fmt == 4 || fmt == 5 || fmt == 9 || fmt == 10)
+      throw Error(path_, "unsupported point format " + std::to_string(fmt) +
+                             " (waveform formats are not supported; supported: 0-3, 6-8)");
+    if (!format_supported(fmt))
+      throw Error(path_, "unsupported point format " + std::to_string(fmt) + " (supported: 0-3, 6-8)");
+    const int std_len = standard_record_length(fmt);
+    if (rec_len_ < static_cast<size_t>(std_len))
+      throw Error(path_, "point record length " + std::to_string(rec_len_) + " is shorter than point format " +
+                             std::to_string(fmt) + " needs (" + std::to_string(std_len) + ")");
+    L.point_format = static_cast<uint8_t>(fmt);
+    lay_ = layout_of(fmt);
+
+    // EVLRs (1.4).
+    uint64_t data_end = fsize_;
+    if (L.version_minor >= 4 && nevlr > 0) {
+      if (evlr_start < data_offset_ || evlr_start > fsize_)
+        throw Error(path_, "EVLR start " + std::to_string(evlr_start) + " lies outside the file");
+      data_end = evlr_start;
+      uint64_t ep = evlr_start;
+      for (uint32_t k = 0; k < nevlr; ++k) {
+        uint8_t eh[60];
+        if (ep + 60 > fsize_) throw Error(path_, "file is truncated (EVLR " + std::to_string(k) + " header missing)");
+        read_at(ep, eh, 60, "EVLR header");
+        LasVlr v;
+        v.extended = true;
+        v.user_id = fixed_str(eh + 2, 16);
+        v.record_id = ld<uint16_t>(eh + 18);
+        uint64_t len = ld<uint64_t>(eh + 20);
+        v.description = fixed_str(eh + 28, 32);
+        if (len > fsize_ - ep - 60) throw Error(path_, "file is truncated (EVLR " + std::to_string(k) + " runs past the end)");
+        v.data.resize(static_cast<size_t>(len));
+        if (len) read_at(ep + 60, v.data.data(), static_cast<size_t>(len), "EVLR");
+        ep += 60 + len;
+        if (v.user_id == "LASF_Spec" && v.record_id == 4) {
+          extra_vlr = v.data;
+          have_extra = true;
+          continue;
+        }
+        if (v.user_id == "laszip encoded") continue;
+        L.vlrs.push_back(std::move(v));
+      }
+    }
+    if (count > (data_end - data_offset_) / rec_len_)
+      throw Error(path_, "header says " + std::to_string(count) + " points of " + std::to_string(rec_len_) +
+                             " bytes, but the file holds only " + std::to_string(data_end - data_offset_) +
+                             " bytes of point data (truncated file or wrong point count)");
+    count_ = count;
+
+    // Extra bytes.
+    parse_extra_bytes_all(path_, have_extra ? &extra_vlr : nullptr, std_len, static_cast<int>(rec_len_),
+                          hdr_.prototype.extra, extra_);
+
+    // CRS.
+    hdr_.prototype.crs = crs_from_vlrs(L.vlrs, L.global_encoding);
+    L.valid = true;
+
+    // Origin: an integer on the file grid near the data centre (header bounds
+    // when they contain the first point, else the first point).
+    int64_t first[3] = {0, 0, 0};
+    if (count_ > 0) {
+      uint8_t p[12];
+      read_at(data_offset_, p, 12, "first point");
+      for (int a = 0; a < 3; ++a) first[a] = ld<int32_t>(p + 4 * a);
+    }
+    for (int a = 0; a < 3; ++a) {
+      double fw = first[a] * L.scale[a] + L.offset[a];
+      double slack = L.scale[a];
+      bool ok = std::isfinite(hmin[a]) && std::isfinite(hmax[a]) && hmin[a] <= hmax[a] && fw >= hmin[a] - slack &&
+                fw <= hmax[a] + slack;
+      if (ok) {
+        double c = (0.5 * (hmin[a] + hmax[a]) - L.offset[a]) / L.scale[a];
+        c = std::max(-2147483648.0, std::min(2147483647.0, c));
+        o_[a] = static_cast<int64_t>(std::llround(c));
+      } else {
+        o_[a] = first[a];
+      }
+      hdr_.prototype.origin[a] = L.offset[a] + L.scale[a] * static_cast<double>(o_[a]);
+    }
+
+    hdr_.format = FileFormat::las;
+    hdr_.point_count = count_;
+    hdr_.version = std::to_string(L.version_major) + "." + std::to_string(L.version_minor);
+    hdr_.point_format = fmt;
+    hdr_.min = hmin;
+    hdr_.max = hmax;
+    hdr_.bounds_valid = hmin.allFinite() && hmax.allFinite() && (hmin.array() <= hmax.array()).all();
+    hdr_.crs = hdr_.prototype.crs;
+    hdr_.has_rgb = lay_.rgb >= 0;
+    hdr_.has_nir = lay_.nir >= 0;
+    hdr_.has_classification = true;
+    hdr_.has_intensity = true;
+    hdr_.has_gps_time = lay_.gps >= 0;
+    for (const auto& e : hdr_.prototype.extra) hdr_.extra_names.push_back(e.name);
+    seek(data_offset_);
+  }
+
+  std::string path_;
+  std::FILE* f_ = nullptr;
+  uint64_t fsize_ = 0, data_offset_ = 0, count_ = 0, next_ = 0;
+  size_t rec_len_ = 0;
+  Layout lay_;
+  std::vector<ExtraIn> extra_;
+  int64_t o_[3] = {0, 0, 0};
+  CloudHeader hdr_;
+  std::vector<uint8_t> buf_;
+};
+
+// ---------------------------------------------------------------- writer
+struct ExtraOut {
+  std::string name;
+  int type;
+  double scale, offset;
+};
+
+}  // namespace
+
+// A one-point layout: the columns of `first`, the metadata of `proto` (its
+// origin unless that is the default zero), extra dims of both.
+PointCloud layout_of_first(const PointCloud& proto, const PointCloud& first) {
+  PointCloud l = first.subset({0});
+  if (!proto.origin.isZero()) l.origin = proto.origin;
+  if (!proto.crs.empty()) l.crs = proto.crs;
+  l.las = proto.las;
+  for (const auto& e : proto.extra)
+    if (!l.find_extra(e.name)) {
+      ExtraDim& d = l.add_extra(e.name, e.las_type, e.description);
+      d.scale = e.scale;
+      d.offset = e.offset;
+    }
+  return l;
+}
+
+namespace {
+
+class LasWriter final : public PointWriter {
+ public:
+  LasWriter(const std::string& path, const PointCloud& proto, const WriteOptions& opt)
+      : path_(path), out_(path), opt_(opt) {
+    // A zero-point prototype that fixes nothing (no LAS header, no format
+    // asked for): the columns of the first chunk choose the point format.
+    if (proto.empty() && !proto.las.valid && opt.las_point_format < 0) {
+      pending_ = proto.empty_like();
+      return;
+    }
+    init(proto);
+  }
+
+ private:
+  void init(const PointCloud& proto) {
+    inited_ = true;
+    const std::string& path = path_;
+    const WriteOptions& opt = opt_;
+    const LasHeaderInfo& L = proto.las;
+    int fmt = opt.las_point_format;
+    if (fmt < 0) {
+      if (L.valid)
+        fmt = L.point_format;
+      else
+        fmt = !proto.nir.empty() ? 8 : !proto.rgb.empty() ? 7 : 6;
+    }
+    if (!format_supported(fmt))
+      throw Error(path, "cannot write point format " + std::to_string(fmt) + " (supported: 0-3, 6-8)");
+    lay_ = layout_of(fmt);
+    minor_ = L.valid ? L.version_minor : opt.las_version_minor;
+    if (minor_ < 2) minor_ = 2;
+    if (minor_ > 4) minor_ = 4;
+    if (fmt >= 6) minor_ = 4;
+    if (L.valid) {
+      scale_ = L.scale;
+      offset_ = L.offset;
+    } else {
+      if (!(opt.las_scale > 0) || !std::isfinite(opt.las_scale))
+        throw Error(path, "LAS scale must be positive");
+      scale_ = Eigen::Vector3d::Constant(opt.las_scale);
+      for (int a = 0; a < 3; ++a) offset_[a] = std::isfinite(proto.origin[a]) ? std::round(proto.origin[a]) : 0.0;
+    }
+    src_degrees_ = L.valid && L.point_format < 6;
+    global_encoding_ = L.valid ? L.global_encoding : 0;
+    global_encoding_ &= ~uint16_t(0x6);  // no waveform data here
+    if (minor_ >= 4 && fmt >= 6) global_encoding_ |= 16;  // WKT required for formats 6-10
+    if (minor_ < 4) global_encoding_ &= ~uint16_t(16);
+    head_src_ = L;
+
+    // Records.
+    std::vector<LasVlr> recs;
+    bool have_wkt = false;
+    if (L.valid)
+      for (const auto& v : L.vlrs) {
+        if ((v.user_id == "LASF_Spec" && v.record_id == 4) || v.user_id == "laszip encoded") continue;
+        if (v.user_id == "LASF_Projection" && v.record_id == 2112) have_wkt = true;
+        recs.push_back(v);
+      }
+    if (!have_wkt && !proto.crs.wkt.empty() && (!L.valid || minor_ >= 4)) {
+      LasVlr w;
+      w.user_id = "LASF_Projection";
+      w.record_id = 2112;
+      w.description = "OGC WKT";
+      w.data.assign(proto.crs.wkt.begin(), proto.crs.wkt.end());
+      w.data.push_back(0);
+      if (minor_ >= 4) global_encoding_ |= 16;
+      recs.push_back(std::move(w));
+    }
+    std_len_ = standard_record_length(fmt);
+    rec_len_ = std_len_;
+    if (!proto.extra.empty()) {
+      LasVlr eb;
+      eb.user_id = "LASF_Spec";
+      eb.record_id = 4;
+      eb.description = "Extra bytes";
+      eb.data.assign(192 * proto.extra.size(), 0);
+      for (size_t k = 0; k < proto.extra.size(); ++k) {
+        const ExtraDim& e = proto.extra[k];
+        int type = (e.las_type >= 1 && e.las_type <= 10) ? e.las_type : 10;
+        uint8_t* d = eb.data.data() + 192 * k;
+        d[2] = static_cast<uint8_t>(type);
+        bool sc = e.scale != 1.0 && std::isfinite(e.scale) && e.scale != 0.0;
+        bool of = e.offset != 0.0 && std::isfinite(e.offset);
+        d[3] = static_cast<uint8_t>((sc ? 8 : 0) | (of ? 16 : 0));
+        put_str(d + 4, 32, e.name);
+        if (sc) st(d + 112, e.scale);
+        if (of) st(d + 136, e.offset);
+        put_str(d + 160, 32, e.description);
+        extras_.push_back({e.name, type, sc ? e.scale : 1.0, of ? e.offset : 0.0});
+        rec_len_ += kExtraTypeSize[type];
+      }
+      recs.push_back(std::move(eb));
+    }
+    if (rec_len_ > 65535) throw Error(path, "too many extra dimensions for a LAS record");
+    for (auto& v : recs) {
+      bool as_evlr = v.extended || v.data.size() > 65535;
+      if (as_evlr && minor_ < 4) {
+        if (v.data.size() > 65535) {
+          log::warn(path + ": dropping record " + v.user_id + "/" + std::to_string(v.record_id) +
+                    " (too large for a LAS 1." + std::to_string(minor_) + " VLR)");
+          continue;
+        }
+        as_evlr = false;
+      }
+      v.extended = as_evlr;
+      (as_evlr ? evlrs_ : vlrs_).push_back(std::move(v));
+    }
+    header_size_ = minor_ >= 4 ? 375 : minor_ == 3 ? 235 : 227;
+    uint64_t off = header_size_;
+    for (const auto& v : vlrs_) off += 54 + v.data.size();
+    if (off > 0xFFFFFFFFull) throw Error(path, "VLRs too large");
+    data_offset_ = static_cast<uint32_t>(off);
+
+    f_ = std::fopen(out_.temp_path().c_str(), "wb");
+    if (!f_) throw Error(path, "cannot create output: " + std::string(std::strerror(errno)));
+    std::setvbuf(f_, nullptr, _IOFBF, 1 << 20);
+    try {
+      write_head();
+    } catch (...) {
+      std::fclose(f_);
+      f_ = nullptr;
+      throw;
+    }
+  }
+  void write_head() {
+    std::vector<uint8_t> h = build_header();
+    put(h.data(), h.size());
+    for (const auto& v : vlrs_) {
+      uint8_t vh[54] = {0};
+      put_str(vh + 2, 16, v.user_id);
+      st(vh + 18, v.record_id);
+      st(vh + 20, static_cast<uint16_t>(v.data.size()));
+      put_str(vh + 22, 32, v.description);
+      put(vh, 54);
+      if (!v.data.empty()) put(v.data.data(), v.data.size());
+    }
+  }
+
+ public:
+  ~LasWriter() override {
+    if (f_) std::fclose(f_);
+  }
+
+  void write(const PointCloud& c) override {
+    if (closed_) throw Error(path_, "write after close");
+    const size_t n = c.size();
+    if (n == 0) return;
+    c.validate(path_);
+    if (!inited_) init(layout_of_first(pending_, c));
+    std::vector<const ExtraDim*> ex(extras_.size());
+    for (size_t k = 0; k < extras_.size(); ++k) ex[k] = c.find_extra(extras_[k].name);
+    double base[3];
+    for (int a = 0; a < 3; ++a) base[a] = (c.origin[a] - offset_[a]) / scale_[a];
+    const size_t block = 1 << 16;  // encode in blocks: memory stays small for any chunk size
+    for (size_t b0 = 0; b0 < n; b0 += block) {
+      const size_t b1 = std::min(n, b0 + block);
+      buf_.assign((b1 - b0) * rec_len_, 0);
+      uint8_t* p = buf_.data();
+      for (size_t i = b0; i < b1; ++i, p += rec_len_) {
+        for (int a = 0; a < 3; ++a) {
+          double v = std::round(base[a] + static_cast<double>(c.xyz[i][a]) / scale_[a]);
+          if (!(v >= -2147483648.0 && v <= 2147483647.0))
+            throw Error(path_, "point " + std::to_string(count_ + i) +
+                                   " does not fit the LAS scale/offset (coordinate out of the 32-bit range)");
+          int32_t iv = static_cast<int32_t>(v);
+          st(p + 4 * a, iv);
+          if (iv < imin_[a]) imin_[a] = iv;
+          if (iv > imax_[a]) imax_[a] = iv;
+        }
+        if (!c.intensity.empty()) st(p + 12, c.intensity[i]);
+        uint8_t ret = c.return_number.empty() ? 0 : c.return_number[i];
+        uint8_t nret = c.number_of_returns.empty() ? 0 : c.number_of_returns[i];
+        uint8_t fl = c.flags.empty() ? 0 : c.flags[i];
+        uint8_t cls = c.classification.empty() ? 0 : c.classification[i];
+        int sa = c.scan_angle.empty() ? 0 : c.scan_angle[i];
+        if (lay_.legacy) {
+          if (cls > 31)
+            throw Error(path_, "classification " + std::to_string(cls) + " does not fit point format " +
+                                   std::to_string(lay_.fmt) + " (0-31); write point format 6-8");
+          p[14] = static_cast<uint8_t>(std::min<int>(ret, 7) | (std::min<int>(nret, 7) << 3) | (fl & 0xC0));
+          p[15] = static_cast<uint8_t>(cls | ((fl & 7) << 5));
+          int deg = src_degrees_ ? sa : static_cast<int>(std::lround(sa * 0.006));
+          p[16] = static_cast<uint8_t>(static_cast<int8_t>(std::max(-128, std::min(127, deg))));
+          if (!c.user_data.empty()) p[17] = c.user_data[i];
+          if (!c.point_source_id.empty()) st(p + 18, c.point_source_id[i]);
+        } else {
+          p[14] = static_cast<uint8_t>(std::min<int>(ret, 15) | (std::min<int>(nret, 15) << 4));
+          p[15] = fl;
+          p[16] = cls;
+          if (!c.user_data.empty()) p[17] = c.user_data[i];
+          long s = src_degrees_ ? std::lround(sa / 0.006) : sa;
+          st(p + 18, static_cast<int16_t>(std::max(-32768L, std::min(32767L, s))));
+          if (!c.point_source_id.empty()) st(p + 20, c.point_source_id[i]);
+        }
+        if (ret >= 1 && ret <= 15) ++by_return_[ret - 1];
+        if (lay_.gps >= 0 && !c.gps_time.empty()) st(p + lay_.gps, c.gps_time[i]);
+        if (lay_.rgb >= 0 && !c.rgb.empty()) {
+          st(p + lay_.rgb, c.rgb[i][0]);
+          st(p + lay_.rgb + 2, c.rgb[i][1]);
+          st(p + lay_.rgb + 4, c.rgb[i][2]);
+        }
+        if (lay_.nir >= 0 && !c.nir.empty()) st(p + lay_.nir, c.nir[i]);
+        int eo = std_len_;
+        for (size_t k = 0; k < extras_.size(); ++k) {
+          const ExtraOut& e = extras_[k];
+          if (ex[k]) write_typed(p + eo, e.type, (ex[k]->values[i] - e.offset) / e.scale);
+          eo += kExtraTypeSize[e.type];
+        }
+      }
+      put(buf_.data(), buf_.size());
+    }
+    count_ += n;
+  }
+
+  void close() override {
+    if (closed_) return;
+    if (!inited_) init(pending_);
+    if (!f_) throw Error(path_, "writer already failed");
+    uint64_t pos = data_offset_ + count_ * rec_len_;
+    evlr_start_ = evlrs_.empty() ? 0 : pos;
+    for (const auto& v : evlrs_) {
+      uint8_t eh[60] = {0};
+      put_str(eh + 2, 16, v.user_id);
+      st(eh + 18, v.record_id);
+      st(eh + 20, static_cast<uint64_t>(v.data.size()));
+      put_str(eh + 28, 32, v.description);
+      put(eh, 60);
+      if (!v.data.empty()) put(v.data.data(), v.data.size());
+    }
+    std::vector<uint8_t> h = build_header();
+    if (fseeko(f_, 0, SEEK_SET) != 0) fail("cannot seek");
+    put(h.data(), h.size());
+    if (std::fflush(f_) != 0 || std::ferror(f_)) fail("write failed");
+    int rc = std::fclose(f_);
+    f_ = nullptr;
+    if (rc != 0) throw Error(path_, "write failed: " + std::string(std::strerror(errno)));
+    out_.commit();
+    closed_ = true;
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& what) {
+    std::string why = errno ? std::strerror(errno) : "I/O error";
+    throw Error(path_, what + ": " + why);
+  }
+  void put(const void* d, size_t n) {
+    if (std::fwrite(d, 1, n, f_) != n) fail("write failed");
+  }
+  std::vector<uint8_t> build_header() const {
+    std::vector<uint8_t> h(header_size_, 0);
+    uint8_t* p = h.data();
+    std::memcpy(p, "LASF", 4);
+    st(p + 4, head_src_.valid ? head_src_.file_source_id : uint16_t(0));
+    st(p + 6, global_encoding_);
+    if (head_src_.valid) std::memcpy(p + 8, head_src_.project_guid.data(), 16);
+    p[24] = 1;
+    p[25] = minor_;
+    put_str(p + 26, 32, head_src_.valid ? head_src_.system_identifier : std::string("terraseg"));
+    put_str(p + 58, 32, "terraseg");
+    st(p + 90, head_src_.valid ? head_src_.creation_day : uint16_t(0));
+    st(p + 92, head_src_.valid ? head_src_.creation_year : uint16_t(0));
+    st(p + 94, header_size_);
+    st(p + 96, data_offset_);
+    st(p + 100, static_cast<uint32_t>(vlrs_.size()));
+    p[104] = static_cast<uint8_t>(lay_.fmt);
+    st(p + 105, static_cast<uint16_t>(rec_len_));
+    bool legacy_ok = count_ <= 0xFFFFFFFFull && lay_.fmt < 6;
+    st(p + 107, legacy_ok ? static_cast<uint32_t>(count_) : uint32_t(0));
+    for (int r = 0; r < 5; ++r)
+      st(p + 111 + 4 * r, legacy_ok && by_return_[r] <= 0xFFFFFFFFull ? static_cast<uint32_t>(by_return_[r]) : 0u);
+    for (int a = 0; a < 3; ++a) {
+      st(p + 131 + 8 * a, scale_[a]);
+      st(p + 155 + 8 * a, offset_[a]);
+    }
+    for (int a = 0; a < 3; ++a) {
+      double mn = count_ ? imin_[a] * scale_[a] + offset_[a] : 0.0;
+      double mx = count_ ? imax_[a] * scale_[a] + offset_[a] : 0.0;
+      st(p + 179 + 16 * a, mx);
+      st(p + 187 + 16 * a, mn);
+    }
+    if (minor_ >= 3) st(p + 227, uint64_t(0));
+    if (minor_ >= 4) {
+      st(p + 235, evlr_start_);
+      st(p + 243, static_cast<uint32_t>(evlrs_.size()));
+      st(p + 247, count_);
+      for (int r = 0; r < 15; ++r) st(p + 255 + 8 * r, by_return_[r]);
+    }
+    return h;
+  }
+
+  std::string path_;
+  AtomicFile out_;
+  WriteOptions opt_;
+  PointCloud pending_;
+  bool inited_ = false;
+  std::FILE* f_ = nullptr;
+  Layout lay_;
+  uint8_t minor_ = 4;
+  Eigen::Vector3d scale_, offset_;
+  bool src_degrees_ = false;
+  uint16_t global_encoding_ = 0;
+  LasHeaderInfo head_src_;
+  std::vector<LasVlr> vlrs_, evlrs_;
+  std::vector<ExtraOut> extras_;
+  int std_len_ = 0;
+  size_t rec_len_ = 0;
+  uint16_t header_size_ = 375;
+  uint32_t data_offset_ = 0;
+  uint64_t count_ = 0, evlr_start_ = 0;
+  uint64_t by_return_[15] = {0};
+  int32_t imin_[3] = {std::numeric_limits<int32_t>::max(), std::numeric_limits<int32_t>::max(),
+                      std::numeric_limits<int32_t>::max()};
+  int32_t imax_[3] = {std::numeric_limits<int32_t>::min(), std::numeric_limits<int32_t>::min(),
+                      std::numeric_limits<int32_t>::min()};
+  std::vector<uint8_t> buf_;
+  bool closed_ = false;
+};
+
+}  // namespace
+
+int standard_record_length(int f) {
+  static const int len[11] = {20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67};
+  return (f >= 0 && f <= 10) ? len[f] : 0;
+}
+bool format_supported(int f) { return (f >= 0 && f <= 3) || (f >= 6 && f <= 8); }
+
+std::unique_ptr<PointReader> open_las_reader(const std::string& path) { return std::make_unique<LasReader>(path); }
+
+PointCloud read_las(const std::string& path) {
+  LasReader r(path);
+  const uint64_t n = r.count();
+  if (n == 0) throw Error(path, "file has no points");
+  if (n > std::numeric_limits<size_t>::max() / 64) throw Error(path, "too many points");
+  PointCloud c;
+  r.prepare(c, static_cast<size_t>(n));
+  const size_t chunk = 1 << 16;  // a 2 MB read buffer: memory is the cloud itself
+  for (size_t at = 0; at < n; at += chunk) r.decode_into(c, at, std::min<size_t>(chunk, n - at));
+  return c;
+}
+
+std::unique_ptr<PointWriter> open_las_writer(const std::string& path, const PointCloud& prototype,
+                                             const WriteOptions& opt) {
+  return std::make_unique<LasWriter>(path, prototype, opt);
+}
+
+LinearUnit unit_from_name(const std::string& name_in, double f) {
+  std::string n = lower(name_in);
+  if (n.find("us survey") != std::string::npos || n.find("us_survey") != std::string::npos ||
+      n.find("ftus") != std::string::npos || n.find("foot_us") != std::string::npos ||
+      n.find("us foot") != std::string::npos || (f > 0 && std::fabs(f - 1200.0 / 3937.0) < 1e-9))
+    return LinearUnit::foot_us;
+  if (n.find("foot") != std::string::npos || n.find("feet") != std::string::npos ||
+      (f > 0 && std::fabs(f - 0.3048) < 1e-9))
+    return LinearUnit::foot_international;
+  if (n.find("metre") != std::string::npos || n.find("meter") != std::string::npos || (f > 0 && std::fabs(f - 1.0) < 1e-12))
+    return LinearUnit::metre;
+  return LinearUnit::unknown;
+}
+
+LinearUnit unit_of_epsg(int e) {
+  // NAD83 and NAD83(HARN) state plane / state-wide systems defined in feet.
+  // Not exhaustive: the GeoTIFF unit key and the WKT UNIT take precedence.
+  static const std::map<int, LinearUnit> table = [] {
+    std::map<int, LinearUnit> t;
+    auto us = [&](int a, int b) { for (int k = a; k <= b; ++k) t[k] = LinearUnit::foot_us; };
+    auto ft = [&](int a, int b) { for (int k = a; k <= b; ++k) t[k] = LinearUnit::foot_international; };
+    us(2225, 2250);  // California, Colorado, Connecticut, Delaware, Florida, Georgia, Idaho, Indiana, Kentucky, Maryland, Massachusetts
+    ft(2251, 2253);  // Michigan
+    us(2254, 2255);  // Mississippi
+    ft(2256, 2256);  // Montana
+    us(2257, 2264);  // New Mexico, New York, North Carolina
+    ft(2265, 2266);  // North Dakota
+    us(2267, 2268);  // Oklahoma
+    ft(2269, 2270);  // Oregon North/South
+    us(2271, 2272);  // Pennsylvania
+    ft(2273, 2273);  // South Carolina
+    us(2274, 2279);  // Tennessee, Texas
+    ft(2280, 2282);  // Utah
+    us(2283, 2289);  // Virginia, Washington, Wisconsin
+    ft(2913, 2914);  // NAD83(HARN) / Oregon North/South (ft)
+    ft(2992, 2992);  // NAD83 / Oregon Lambert (ft)
+    ft(2994, 2994);  // NAD83(HARN) / Oregon Lambert (ft)
+    us(3734, 3735);  // Ohio North/South (ftUS)
+    us(6420, 6421);  // NAD83(2011) / Arizona (ft) family (selection)
+    ft(6557, 6557);  // NAD83(2011) / Oregon GIC Lambert (ft)
+    return t;
+  }();
+  auto it = table.find(e);
+  return it == table.end() ? LinearUnit::unknown : it->second;
+}
+
+Crs crs_from_wkt(const std::string& wkt) {
+  CrsParse p = parse_wkt(wkt);
+  if (!p.h_known && p.crs.epsg) {
+    LinearUnit u = unit_of_epsg(p.crs.epsg);
+    if (u != LinearUnit::unknown) {
+      p.crs.horizontal_units = u;
+      p.h_known = true;
+    }
+  }
+  if (!p.v_known) p.crs.vertical_units = p.crs.horizontal_units;
+  return p.crs;
+}
+
+Crs crs_from_vlrs(const std::vector<LasVlr>& vlrs, uint16_t global_encoding) {
+  const LasVlr *wkt = nullptr, *keys = nullptr, *ascii = nullptr, *wkt_other = nullptr;
+  for (const auto& v : vlrs) {
+    if (v.user_id == "LASF_Projection") {
+      if (v.record_id == 2112 && !wkt) wkt = &v;
+      if (v.record_id == 34735 && !keys) keys = &v;
+      if (v.record_id == 34737 && !ascii) ascii = &v;
+    } else if (v.record_id == 2112 && !wkt_other) {
+      wkt_other = &v;  // e.g. "liblas" copies
+    }
+  }
+  if (!wkt) wkt = wkt_other;
+  CrsParse w, g;
+  bool have_w = false, have_g = false;
+  if (wkt) {
+    std::string s(wkt->data.begin(), wkt->data.end());
+    size_t z = s.find('\0');
+    if (z != std::string::npos) s.resize(z);
+    if (!s.empty()) {
+      w = parse_wkt(s);
+      have_w = true;
+    }
+  }
+  if (keys) {
+    g = parse_geotiff(keys->data, ascii ? &ascii->data : nullptr);
+    have_g = true;
+  }
+  if (!have_w && !have_g) return Crs{};
+  bool wkt_first = have_w && ((global_encoding & 16) || !have_g);
+  CrsParse& a = wkt_first ? w : g;
+  CrsParse& b = wkt_first ? g : w;
+  bool have_b = wkt_first ? have_g : have_w;
+  Crs c = a.crs;
+  if (have_w) c.wkt = w.crs.wkt;
+  bool hk = a.h_known, vk = a.v_known;
+  if (have_b) {
+    if (c.name.empty()) c.name = b.crs.name;
+    if (c.epsg == 0) c.epsg = b.crs.epsg;
+    if (!hk && b.h_known) {
+      c.horizontal_units = b.crs.horizontal_units;
+      hk = true;
+    }
+    if (!vk && b.v_known) {
+      c.vertical_units = b.crs.vertical_units;
+      vk = true;
+    }
+  }
+  if (!hk && c.epsg) {
+    LinearUnit u = unit_of_epsg(c.epsg);
+    if (u != LinearUnit::unknown) {
+      c.horizontal_units = u;
+      hk = true;
+    }
+  }
+  if (!hk) c.horizontal_units = LinearUnit::metre;
+  if (!vk) c.vertical_units = c.horizontal_units;
+  return c;
+}
+
+}  // namespace terraseg::las

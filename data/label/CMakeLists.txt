@@ -1,0 +1,1 @@
+terraseg_library(NAME label DEPS terraseg_geom OpenMP::OpenMP_CXX)

@@ -1,0 +1,159 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "data/io/io.hpp"
+#include "data/mesh/mesh.hpp"
+#include "data/synth/synth.hpp"
+#include "test_support.hpp"
+
+using namespace terraseg;
+
+namespace {
+SynthConfig small(const std::string& style, int64_t seed = 3, double size = 80) {
+  SynthConfig c;
+  c.style = style;
+  c.seed = seed;
+  c.size_m = size;
+  c.density_uav = 20;
+  c.density_aircraft = 5;
+  return c;
+}
+}  // namespace
+
+TEST(Synth, DeterministicBySeed) {
+  PointCloud a = synthesize_cloud(small("uav", 5)), b = synthesize_cloud(small("uav", 5)),
+             c = synthesize_cloud(small("uav", 6));
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(a.classification, b.classification);
+  EXPECT_EQ(a.rgb, b.rgb);
+  for (size_t i = 0; i < a.size(); i += 101) ASSERT_EQ(a.xyz[i], b.xyz[i]);
+  EXPECT_NE(a.size(), c.size());
+  // Same layout in both styles for a seed.
+  SynthScene su(small("uav", 5)), sa(small("aircraft", 5));
+  EXPECT_EQ(su.num_buildings(), sa.num_buildings());
+  EXPECT_EQ(su.num_trees(), sa.num_trees());
+}
+
+TEST(Synth, LabelsColoursAndStyles) {
+  SynthStats su, sa;
+  SynthConfig cu = small("uav", 7, 120), ca = small("aircraft", 7, 120);
+  PointCloud u = synthesize_cloud(cu, &su), a = synthesize_cloud(ca, &sa);
+  for (const PointCloud* c : {&u, &a}) {
+    ASSERT_EQ(c->rgb.size(), c->size());
+    ASSERT_EQ(c->classification.size(), c->size());
+    for (uint8_t k : c->classification) ASSERT_TRUE(k == 2 || k == 5 || k == 6) << int(k);
+    EXPECT_EQ(c->crs.epsg, 2154);
+    Eigen::Vector3d mn, mx;
+    c->bounds(mn, mx);
+    EXPECT_GE(mn.x(), c->origin.x() - 0.5);
+    EXPECT_LE(mx.x(), c->origin.x() + 120.5);
+  }
+  EXPECT_EQ(su.points, int64_t(u.size()));
+  EXPECT_EQ(su.ground + su.building + su.tree, su.points);
+  EXPECT_GT(su.ground, 0);
+  EXPECT_GT(su.building, 0);
+  EXPECT_GT(su.tree, 0);
+  // aircraft is sparser
+  EXPECT_LT(double(a.size()), 0.5 * double(u.size()));
+
+  SynthScene scene(cu);
+  int64_t facade = 0, bld = 0, under = 0, tree_blue_low = 0, tree_n = 0;
+  for (size_t i = 0; i < u.size(); ++i) {
+    double x = u.xyz[i].x(), y = u.xyz[i].y(), z = u.xyz[i].z();
+    SynthSurface s = scene.top(x, y);
+    if (u.classification[i] == 6) {
+      ++bld;
+      facade += z < s.z - 1.5;
+    }
+    if (u.classification[i] == 2 && s.asprs == 5) ++under;
+    if (u.classification[i] == 5) {
+      ++tree_n;
+      tree_blue_low += u.rgb[i][2] / 257 < 60;
+    }
+  }
+  EXPECT_GT(double(facade) / bld, 0.1) << "uav facades";
+  EXPECT_GT(under, 100) << "uav: ground seen under the canopy";
+  EXPECT_GT(double(tree_blue_low) / tree_n, 0.8) << "uav foliage blue < 60";
+
+  // aircraft: crown sides run down to the ground (tree points low near the crown outline)
+  SynthScene sc(ca);
+  int64_t low_tree = 0, tree_a = 0, wall_a = 0, bld_a = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    double x = a.xyz[i].x(), y = a.xyz[i].y(), z = a.xyz[i].z();
+    if (a.classification[i] == 5) {
+      ++tree_a;
+      low_tree += z < sc.ground_z(x, y) + 1.0;
+    }
+    if (a.classification[i] == 6) {
+      ++bld_a;
+      wall_a += z < sc.top(x, y).z - 1.5;
+    }
+  }
+  EXPECT_GT(double(low_tree) / tree_a, 0.02) << "aircraft blob sides reach the ground";
+  EXPECT_LT(double(wall_a) / bld_a, double(facade) / bld) << "aircraft has less facade than uav";
+}
+
+TEST(Synth, PointsTargetAndTallBuildings) {
+  SynthConfig c = small("aircraft", 9, 150);
+  c.points = 200000;
+  SynthStats st;
+  PointCloud p = synthesize_cloud(c, &st);
+  EXPECT_NEAR(double(p.size()), 200000.0, 0.1 * 200000);
+  // towers up to max_height exist over enough seeds; heights never exceed it (+roof pitch)
+  c.points = 0;
+  c.tower_fraction = 0.5;
+  c.density_aircraft = 1;
+  PointCloud q = synthesize_cloud(c);
+  SynthScene sc(c);
+  double hmax = 0;
+  for (size_t i = 0; i < q.size(); ++i)
+    if (q.classification[i] == 6)
+      hmax = std::max(hmax, double(q.xyz[i].z()) - sc.ground_z(q.xyz[i].x(), q.xyz[i].y()));
+  EXPECT_GT(hmax, 25.0);
+  EXPECT_LT(hmax, c.max_height + 6.0);
+}
+
+TEST(Synth, StreamsToLasAndWritesMesh) {
+  test::TempDir dir;
+  SynthConfig c = small("uav", 11, 60);
+  c.gen_cell = 20;
+  SynthStats st = synthesize_to_file(c, dir.file("s.las"), dir.file("s.obj"));
+  PointCloud mem = synthesize_cloud(c);
+  PointCloud f = read_cloud(dir.file("s.las"));
+  ASSERT_EQ(f.size(), mem.size());
+  EXPECT_EQ(st.points, int64_t(f.size()));
+  EXPECT_EQ(f.classification, mem.classification);
+  EXPECT_EQ(f.rgb, mem.rgb);
+  for (size_t i = 0; i < f.size(); i += 37) EXPECT_LT((f.world(i) - mem.world(i)).norm(), 0.002);
+  Mesh m = read_mesh(dir.file("s.obj"));
+  int n = int(std::ceil(60 / c.mesh_cell)) + 1;
+  EXPECT_EQ(m.vertex_count(), size_t(n) * n);
+  EXPECT_EQ(m.face_count(), size_t(n - 1) * (n - 1) * 2);
+  EXPECT_EQ(m.colors.size(), m.vertex_count());
+  std::ifstream obj(dir.file("s.obj"));
+  std::string line;
+  int groups = 0;
+  while (std::getline(obj, line)) groups += line.rfind("g ", 0) == 0;
+  EXPECT_EQ(groups, 3);
+}
+
+TEST(Synth, CliWritesFilesThatInfoReads) {
+  test::TempDir dir;
+  for (std::string style : {"uav", "aircraft"}) {
+    std::string out = dir.file(style + ".las");
+    auto r = test::run_binary("terraseg-synth", {"-q", "--output", out, "--seed", "4", "--style", style, "--size-m",
+                                                 "50", "--points", "20000"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.out.find("points"), std::string::npos);
+    auto info = test::run_binary("terraseg-info", {out});
+    EXPECT_EQ(info.exit_code, 0) << info.err;
+  }
+  auto bad = test::run_binary("terraseg-synth", {"--output", dir.file("x.las"), "--style", "satellite"});
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.err.find("style"), std::string::npos) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("x.las")));
+}
