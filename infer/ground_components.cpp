@@ -7,6 +7,7 @@
 #include <unordered_map>
 
 #include "data/core/error.hpp"
+#include "data/geom/raster.hpp"
 #include "infer/postprocess.hpp"
 
 namespace terraseg {
@@ -165,38 +166,10 @@ void ground_components(const PointCloud& cloud, PointLabels& pl, const GroundCom
             a = b;
           }
         }
-        // Opening = min filter then max filter, both over occupied cells only.
+        // Opening over the cells that hold ground points only.
         const int r = std::max(0, int(std::round(cfg.dtm_open / c / 2)));
-        auto filter = [&](const std::vector<float>& in, bool take_min) {
-          std::vector<float> tmp(in.size()), out(in.size());
-          // Separable: rows then columns.
-          for (int y = 0; y < gy; ++y)
-            for (int x = 0; x < gx; ++x) {
-              float best = take_min ? inf : -inf;
-              for (int k = std::max(0, x - r); k <= std::min(gx - 1, x + r); ++k) {
-                const float v = in[size_t(y) * gx + k];
-                if (std::isinf(v)) continue;
-                best = take_min ? std::min(best, v) : std::max(best, v);
-              }
-              tmp[size_t(y) * gx + x] = best;
-            }
-          for (int y = 0; y < gy; ++y)
-            for (int x = 0; x < gx; ++x) {
-              float best = take_min ? inf : -inf;
-              for (int k = std::max(0, y - r); k <= std::min(gy - 1, y + r); ++k) {
-                const float v = tmp[size_t(k) * gx + x];
-                if (std::isinf(v)) continue;
-                best = take_min ? std::min(best, v) : std::max(best, v);
-              }
-              out[size_t(y) * gx + x] = best;
-            }
-          return out;
-        };
-        std::vector<float> eroded = filter(low, true);
-        // Restrict the max filter to cells that held ground points.
-        for (size_t i = 0; i < low.size(); ++i)
-          if (std::isinf(low[i])) eroded[i] = inf;
-        std::vector<float> opened = filter(eroded, false);
+        std::vector<float> opened = low;
+        raster::opening(opened, gx, gy, r, &inf);
         for (size_t k = 0; k < ground.size(); ++k) {
           if (!keep[k]) continue;
           const auto& p = cloud.xyz[ground[k]];

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "data/cli/cli_util.hpp"
+#include "data/core/json.hpp"
 #include "data/io/io.hpp"
 #include "data/io/ply_io.hpp"
 
@@ -17,33 +18,12 @@ using namespace terraseg;
 
 namespace {
 
-std::string json_str(const std::string& s) {
-  std::string o = "\"";
-  for (unsigned char c : s) {
-    switch (c) {
-      case '"': o += "\\\""; break;
-      case '\\': o += "\\\\"; break;
-      case '\n': o += "\\n"; break;
-      case '\r': o += "\\r"; break;
-      case '\t': o += "\\t"; break;
-      default:
-        if (c < 0x20) {
-          char b[8];
-          std::snprintf(b, sizeof b, "\\u%04x", c);
-          o += b;
-        } else {
-          o += static_cast<char>(c);
-        }
-    }
-  }
-  return o + "\"";
-}
 std::string num(double v) {
   char b[40];
   std::snprintf(b, sizeof b, "%.17g", v);
   return b;
 }
-std::string vec(const Eigen::Vector3d& v) { return "[" + num(v[0]) + ", " + num(v[1]) + ", " + num(v[2]) + "]"; }
+Json vec(const Eigen::Vector3d& v) { return Json{v[0], v[1], v[2]}; }
 std::string fixed3(const Eigen::Vector3d& v, int prec) {
   char b[160];
   std::snprintf(b, sizeof b, "%.*f %.*f %.*f", prec, v[0], prec, v[1], prec, v[2]);
@@ -58,6 +38,50 @@ struct Stats {
   bool rgb_nonzero = false, nir_nonzero = false;
   uint16_t rgb_max = 0;
 };
+
+
+// The --json document: the same keys, in the same order, as the text report.
+Json info_json(const std::string& file, const CloudHeader& h, const Stats& s, uint64_t faces) {
+  const PointCloud& proto = h.prototype;
+  const Crs& crs = h.crs;
+  Json j;
+  j["file"] = file;
+  j["format"] = to_string(h.format);
+  j["version"] = h.version;
+  j["point_format"] = h.point_format;
+  j["point_count"] = s.points;
+  j["header_point_count"] = h.point_count;
+  j["bounds"] = s.points ? Json{{"min", vec(s.min)}, {"max", vec(s.max)}} : Json();
+  if (h.format == FileFormat::las) {
+    j["header_bounds"] = Json{{"min", vec(h.min)}, {"max", vec(h.max)}};
+    j["scale"] = vec(proto.las.scale);
+    j["offset"] = vec(proto.las.offset);
+    j["global_encoding"] = proto.las.global_encoding;
+    j["system_identifier"] = proto.las.system_identifier;
+    j["generating_software"] = proto.las.generating_software;
+  }
+  j["crs"] = Json{{"name", crs.name},
+                  {"epsg", crs.epsg},
+                  {"has_wkt", !crs.wkt.empty()},
+                  {"horizontal_units", to_string(crs.horizontal_units)},
+                  {"vertical_units", to_string(crs.vertical_units)}};
+  Json& classes = j["classes"] = Json::object();
+  for (int c = 0; c < 256; ++c)
+    if (s.classes[c]) classes[std::to_string(c)] = s.classes[c];
+  j["has_classification"] = h.has_classification;
+  j["rgb"] = Json{{"present", h.has_rgb}, {"nonzero", s.rgb_nonzero}, {"max", s.rgb_max}};
+  j["nir"] = Json{{"present", h.has_nir}, {"nonzero", s.nir_nonzero}};
+  j["intensity"] = h.has_intensity;
+  j["gps_time"] = h.has_gps_time;
+  Json& extra = j["extra_dims"] = Json::array();
+  for (const auto& e : proto.extra) extra.push_back(Json{{"name", e.name}, {"las_type", int(e.las_type)}});
+  Json& vlrs = j["vlrs"] = Json::array();
+  for (const LasVlr& v : proto.las.vlrs)
+    vlrs.push_back(Json{{"user_id", v.user_id}, {"record_id", v.record_id}, {"length", v.data.size()},
+                        {"extended", v.extended}});
+  j["faces"] = faces;
+  return j;
+}
 
 }  // namespace
 
@@ -104,58 +128,7 @@ int main(int argc, char** argv) {
 
     std::ostringstream o;
     if (json) {
-      o << "{\n";
-      o << "  \"file\": " << json_str(file) << ",\n";
-      o << "  \"format\": " << json_str(to_string(h.format)) << ",\n";
-      o << "  \"version\": " << json_str(h.version) << ",\n";
-      o << "  \"point_format\": " << h.point_format << ",\n";
-      o << "  \"point_count\": " << s.points << ",\n";
-      o << "  \"header_point_count\": " << h.point_count << ",\n";
-      if (s.points)
-        o << "  \"bounds\": {\"min\": " << vec(s.min) << ", \"max\": " << vec(s.max) << "},\n";
-      else
-        o << "  \"bounds\": null,\n";
-      if (las) {
-        o << "  \"header_bounds\": {\"min\": " << vec(h.min) << ", \"max\": " << vec(h.max) << "},\n";
-        o << "  \"scale\": " << vec(proto.las.scale) << ",\n";
-        o << "  \"offset\": " << vec(proto.las.offset) << ",\n";
-        o << "  \"global_encoding\": " << proto.las.global_encoding << ",\n";
-        o << "  \"system_identifier\": " << json_str(proto.las.system_identifier) << ",\n";
-        o << "  \"generating_software\": " << json_str(proto.las.generating_software) << ",\n";
-      }
-      o << "  \"crs\": {\"name\": " << json_str(crs.name) << ", \"epsg\": " << crs.epsg
-        << ", \"has_wkt\": " << (crs.wkt.empty() ? "false" : "true")
-        << ", \"horizontal_units\": " << json_str(to_string(crs.horizontal_units))
-        << ", \"vertical_units\": " << json_str(to_string(crs.vertical_units)) << "},\n";
-      o << "  \"classes\": {";
-      bool first = true;
-      for (int c = 0; c < 256; ++c)
-        if (s.classes[c]) {
-          o << (first ? "" : ", ") << "\"" << c << "\": " << s.classes[c];
-          first = false;
-        }
-      o << "},\n";
-      o << "  \"has_classification\": " << (h.has_classification ? "true" : "false") << ",\n";
-      o << "  \"rgb\": {\"present\": " << (h.has_rgb ? "true" : "false")
-        << ", \"nonzero\": " << (s.rgb_nonzero ? "true" : "false") << ", \"max\": " << s.rgb_max << "},\n";
-      o << "  \"nir\": {\"present\": " << (h.has_nir ? "true" : "false")
-        << ", \"nonzero\": " << (s.nir_nonzero ? "true" : "false") << "},\n";
-      o << "  \"intensity\": " << (h.has_intensity ? "true" : "false") << ",\n";
-      o << "  \"gps_time\": " << (h.has_gps_time ? "true" : "false") << ",\n";
-      o << "  \"extra_dims\": [";
-      for (size_t k = 0; k < proto.extra.size(); ++k)
-        o << (k ? ", " : "") << "{\"name\": " << json_str(proto.extra[k].name)
-          << ", \"las_type\": " << int(proto.extra[k].las_type) << "}";
-      o << "],\n";
-      o << "  \"vlrs\": [";
-      for (size_t k = 0; k < proto.las.vlrs.size(); ++k) {
-        const LasVlr& v = proto.las.vlrs[k];
-        o << (k ? ", " : "") << "{\"user_id\": " << json_str(v.user_id) << ", \"record_id\": " << v.record_id
-          << ", \"length\": " << v.data.size() << ", \"extended\": " << (v.extended ? "true" : "false") << "}";
-      }
-      o << "],\n";
-      o << "  \"faces\": " << faces << "\n";
-      o << "}\n";
+      o << json_text(info_json(file, h, s, faces));
     } else {
       o << "file:          " << file << "\n";
       o << "format:        " << to_string(h.format) << " " << h.version;

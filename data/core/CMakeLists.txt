@@ -1,1 +1,1 @@
-terraseg_library(NAME core DEPS Eigen3::Eigen yaml-cpp Threads::Threads)
+terraseg_library(NAME core DEPS Eigen3::Eigen yaml-cpp Threads::Threads nlohmann_json::nlohmann_json)

@@ -1,1 +1,6 @@
-terraseg_library(NAME geom DEPS terraseg_io nanoflann::nanoflann OpenMP::OpenMP_CXX)
+# terraseg_raster: square-window min/max and opening of 2D rasters (no dependency),
+# shared by the ground filters, the voxelizer's DTM and the floating-ground step.
+terraseg_library(NAME raster SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/raster.cpp DEPS)
+terraseg_library(NAME geom SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/neighbors.cpp ${CMAKE_CURRENT_SOURCE_DIR}/features.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/outliers.cpp ${CMAKE_CURRENT_SOURCE_DIR}/crop.cpp
+  DEPS terraseg_io terraseg_raster nanoflann::nanoflann OpenMP::OpenMP_CXX)

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "data/core/error.hpp"
+#include "data/core/json.hpp"
 #include "data/io/io.hpp"
 #include "data/core/log.hpp"
 
@@ -38,174 +39,50 @@ std::vector<std::string> split_tokens(const std::string& s, const char* seps) {
   return out;
 }
 
-// ---- a minimal JSON reader (objects, arrays, strings, numbers, literals) ----
-struct JValue {
-  enum Kind { null, boolean, number, string, array, object } kind = null;
-  double num = 0;
-  std::string str;
-  std::vector<JValue> items;                             // array
-  std::vector<std::pair<std::string, JValue>> members;  // object
-  const JValue* get(const std::string& key) const {
-    for (const auto& m : members)
-      if (m.first == key) return &m.second;
-    return nullptr;
-  }
-};
-
-class JParser {
- public:
-  JParser(const std::string& text, const std::string& where) : s_(text), where_(where) {}
-  JValue parse_document() {
-    JValue v = value(0);
-    ws();
-    if (p_ != s_.size()) fail("unexpected text after the JSON value");
-    return v;
-  }
-
- private:
-  [[noreturn]] void fail(const std::string& what) const {
-    size_t line = 1 + std::count(s_.begin(), s_.begin() + std::min(p_, s_.size()), '\n');
-    throw Error(where_, "invalid JSON at line " + std::to_string(line) + ": " + what);
-  }
-  void ws() {
-    while (p_ < s_.size() && std::isspace(static_cast<unsigned char>(s_[p_]))) ++p_;
-  }
-  bool eat(char c) {
-    ws();
-    if (p_ < s_.size() && s_[p_] == c) {
-      ++p_;
-      return true;
-    }
-    return false;
-  }
-  void expect(char c) {
-    if (!eat(c)) fail(std::string("expected '") + c + "'");
-  }
-  std::string string_lit() {
-    expect('"');
-    std::string out;
-    while (true) {
-      if (p_ >= s_.size()) fail("unterminated string");
-      char c = s_[p_++];
-      if (c == '"') break;
-      if (c == '\\') {
-        if (p_ >= s_.size()) fail("unterminated string");
-        char e = s_[p_++];
-        switch (e) {
-          case 'n': out += '\n'; break;
-          case 't': out += '\t'; break;
-          case 'r': out += '\r'; break;
-          case 'b': out += '\b'; break;
-          case 'f': out += '\f'; break;
-          case 'u':
-            if (p_ + 4 > s_.size()) fail("bad \\u escape");
-            p_ += 4;
-            out += '?';
-            break;
-          default: out += e;
-        }
-      } else {
-        out += c;
-      }
-    }
-    return out;
-  }
-  JValue value(int depth) {
-    if (depth > 64) fail("nested too deeply");
-    ws();
-    if (p_ >= s_.size()) fail("unexpected end of file");
-    JValue v;
-    char c = s_[p_];
-    if (c == '{') {
-      ++p_;
-      v.kind = JValue::object;
-      if (eat('}')) return v;
-      do {
-        ws();
-        std::string k = string_lit();
-        expect(':');
-        v.members.emplace_back(k, value(depth + 1));
-      } while (eat(','));
-      expect('}');
-    } else if (c == '[') {
-      ++p_;
-      v.kind = JValue::array;
-      if (eat(']')) return v;
-      do v.items.push_back(value(depth + 1));
-      while (eat(','));
-      expect(']');
-    } else if (c == '"') {
-      v.kind = JValue::string;
-      v.str = string_lit();
-    } else if (s_.compare(p_, 4, "true") == 0) {
-      v.kind = JValue::boolean;
-      v.num = 1;
-      p_ += 4;
-    } else if (s_.compare(p_, 5, "false") == 0) {
-      v.kind = JValue::boolean;
-      p_ += 5;
-    } else if (s_.compare(p_, 4, "null") == 0) {
-      p_ += 4;
-    } else {
-      size_t b = p_;
-      while (p_ < s_.size() && (std::isdigit(static_cast<unsigned char>(s_[p_])) || std::strchr("+-.eE", s_[p_])))
-        ++p_;
-      double d;
-      if (!parse_number(s_.substr(b, p_ - b), d)) fail("expected a value");
-      v.kind = JValue::number;
-      v.num = d;
-    }
-    return v;
-  }
-  const std::string& s_;
-  std::string where_;
-  size_t p_ = 0;
-};
-
-void add_ring(const JValue& ring, Polygon& poly, const std::string& where) {
-  if (ring.kind != JValue::array) throw Error(where, "a polygon ring must be an array of [x, y] positions");
+// ---- GeoJSON polygons (parsed by nlohmann-json) ----
+void add_ring(const Json& ring, Polygon& poly, const std::string& where) {
+  if (!ring.is_array()) throw Error(where, "a polygon ring must be an array of [x, y] positions");
   std::vector<Eigen::Vector2d> r;
-  for (const auto& pos : ring.items) {
-    if (pos.kind != JValue::array || pos.items.size() < 2 || pos.items[0].kind != JValue::number ||
-        pos.items[1].kind != JValue::number)
+  for (const auto& pos : ring) {
+    if (!pos.is_array() || pos.size() < 2 || !pos[0].is_number() || !pos[1].is_number())
       throw Error(where, "a polygon position must be [x, y] (or [x, y, z]) numbers");
-    r.emplace_back(pos.items[0].num, pos.items[1].num);
+    r.emplace_back(pos[0].get<double>(), pos[1].get<double>());
   }
   poly.rings.push_back(std::move(r));
 }
 
 // coordinates of a Polygon: [ring, ring...]; MultiPolygon: [[ring...], ...].
-void add_coordinates(const JValue& coords, int nesting, Polygon& poly, const std::string& where) {
-  if (coords.kind != JValue::array) throw Error(where, "\"coordinates\" must be an array");
+void add_coordinates(const Json& coords, int nesting, Polygon& poly, const std::string& where) {
+  if (!coords.is_array()) throw Error(where, "\"coordinates\" must be an array");
   if (nesting == 3) {
-    for (const auto& ring : coords.items) add_ring(ring, poly, where);
+    for (const auto& ring : coords) add_ring(ring, poly, where);
   } else {
-    for (const auto& p : coords.items) add_coordinates(p, 3, poly, where);
+    for (const auto& p : coords) add_coordinates(p, 3, poly, where);
   }
 }
 
 // Depth of array nesting of the first element: a ring list is 3 ([[[x,y]]]).
-int array_depth(const JValue& v) {
+int array_depth(const Json& v) {
   int d = 0;
-  const JValue* c = &v;
-  while (c->kind == JValue::array && !c->items.empty()) {
+  const Json* c = &v;
+  while (c->is_array() && !c->empty()) {
     ++d;
-    c = &c->items[0];
+    c = &(*c)[0];
   }
   return d;
 }
 
-void collect_geometry(const JValue& v, Polygon& poly, const std::string& where, int depth) {
+void collect_geometry(const Json& v, Polygon& poly, const std::string& where, int depth) {
   if (depth > 32) return;
-  if (v.kind == JValue::array) {
-    for (const auto& e : v.items) collect_geometry(e, poly, where, depth + 1);
+  if (v.is_array()) {
+    for (const auto& e : v) collect_geometry(e, poly, where, depth + 1);
     return;
   }
-  if (v.kind != JValue::object) return;
-  const JValue* type = v.get("type");
-  const JValue* coords = v.get("coordinates");
-  std::string t = (type && type->kind == JValue::string) ? type->str : "";
-  if (coords) {
+  if (!v.is_object()) return;
+  const auto type = v.find("type");
+  const auto coords = v.find("coordinates");
+  const std::string t = (type != v.end() && type->is_string()) ? type->get<std::string>() : "";
+  if (coords != v.end()) {
     if (t == "Polygon" || (t.empty() && array_depth(*coords) == 3)) {
       add_coordinates(*coords, 3, poly, where);
     } else if (t == "MultiPolygon" || (t.empty() && array_depth(*coords) == 4)) {
@@ -216,8 +93,25 @@ void collect_geometry(const JValue& v, Polygon& poly, const std::string& where, 
     }
     return;
   }
-  for (const char* key : {"geometry", "features", "geometries"})
-    if (const JValue* g = v.get(key)) collect_geometry(*g, poly, where, depth + 1);
+  for (const char* key : {"geometry", "features", "geometries"}) {
+    const auto g = v.find(key);
+    if (g != v.end()) collect_geometry(*g, poly, where, depth + 1);
+  }
+}
+
+// A GeoJSON object (Feature, FeatureCollection, geometry) or a bare
+// coordinates array: one ring ([[x,y]...]), rings or polygons.
+void parse_json_polygon(const std::string& text, Polygon& poly, const std::string& where) {
+  const Json doc = parse_json(text, where);
+  if (!doc.is_array()) return collect_geometry(doc, poly, where, 0);
+  const int d = array_depth(doc);
+  if (d == 2) {
+    add_ring(doc, poly, where);
+  } else if (d == 3 || d == 4) {
+    add_coordinates(doc, d, poly, where);
+  } else {
+    throw Error(where, "a bare JSON array must hold rings of [x, y] positions");
+  }
 }
 
 void check_polygon(Polygon& poly, const std::string& where) {
@@ -296,11 +190,6 @@ void count_stage(CropStats& st, int stage) {
   if (stage >= 3) ++st.after_drop;
 }
 
-std::string num(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
 
 }  // namespace
 
@@ -350,21 +239,7 @@ Polygon parse_polygon(const std::string& text, const std::string& where) {
   size_t first = text.find_first_not_of(" \t\r\n");
   if (first == std::string::npos) throw Error(where, "polygon file is empty");
   if (text[first] == '{' || text[first] == '[') {
-    JParser p(text, where);
-    JValue doc = p.parse_document();
-    if (doc.kind == JValue::array) {
-      // A bare coordinates array: rings ([[[x,y]...]]) or polygons.
-      int d = array_depth(doc);
-      if (d == 2) {
-        add_ring(doc, poly, where);
-      } else if (d == 3 || d == 4) {
-        add_coordinates(doc, d, poly, where);
-      } else {
-        throw Error(where, "a bare JSON array must hold rings of [x, y] positions");
-      }
-    } else {
-      collect_geometry(doc, poly, where, 0);
-    }
+    parse_json_polygon(text, poly, where);
   } else {
     std::istringstream in(text);
     std::string line;
@@ -558,27 +433,26 @@ CropStats crop_file(const std::string& input, const std::string& output, const C
 }
 
 std::string crop_stats_json(const CropStats& s, const CropConfig& cfg) {
-  std::ostringstream o;
-  o << "{\n";
-  o << "  \"input_points\": " << s.input << ",\n";
-  o << "  \"after_bbox\": " << s.after_bbox << ",\n";
-  o << "  \"after_polygon\": " << s.after_polygon << ",\n";
-  o << "  \"after_drop_classes\": " << s.after_drop << ",\n";
-  o << "  \"after_half\": " << s.after_half << ",\n";
-  o << "  \"output_points\": " << s.output << ",\n";
-  o << "  \"half\": \"" << cfg.half << "\",\n";
+  Json j;
+  j["input_points"] = s.input;
+  j["after_bbox"] = s.after_bbox;
+  j["after_polygon"] = s.after_polygon;
+  j["after_drop_classes"] = s.after_drop;
+  j["after_half"] = s.after_half;
+  j["output_points"] = s.output;
+  j["half"] = cfg.half;
   if (s.split) {
-    o << "  \"split_axis\": \"" << s.axis << "\",\n";
-    o << "  \"split_value\": " << num(s.split_value) << ",\n";
+    j["split_axis"] = std::string(1, s.axis);
+    j["split_value"] = s.split_value;
   }
-  o << "  \"outliers\": {\"enabled\": " << (cfg.remove_outliers ? "true" : "false")
-    << ", \"statistical_removed\": " << s.outliers.statistical_removed
-    << ", \"radius_removed\": " << s.outliers.radius_removed << ", \"removed\": " << s.outliers.removed
-    << ", \"mean_distance_m\": " << num(s.outliers.mean_distance)
-    << ", \"sigma_distance_m\": " << num(s.outliers.sigma_distance)
-    << ", \"threshold_m\": " << num(s.outliers.threshold) << "}\n";
-  o << "}\n";
-  return o.str();
+  j["outliers"] = Json{{"enabled", cfg.remove_outliers},
+                       {"statistical_removed", s.outliers.statistical_removed},
+                       {"radius_removed", s.outliers.radius_removed},
+                       {"removed", s.outliers.removed},
+                       {"mean_distance_m", s.outliers.mean_distance},
+                       {"sigma_distance_m", s.outliers.sigma_distance},
+                       {"threshold_m", s.outliers.threshold}};
+  return json_text(j);
 }
 
 }  // namespace terraseg

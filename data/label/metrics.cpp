@@ -2,10 +2,10 @@
 
 #include <cmath>
 #include <cstdio>
-#include <sstream>
 
 #include "data/core/classes.hpp"
 #include "data/core/error.hpp"
+#include "data/core/json.hpp"
 
 namespace terraseg {
 
@@ -124,30 +124,9 @@ std::string row(const ClassScores& s, int d) {
   return "| " + s.name + " | " + fmt(s.precision, d) + " | " + fmt(s.recall, d) + " | " + fmt(s.f1, d) + " | " +
          fmt(s.iou, d) + " | " + std::to_string(s.support) + " |\n";
 }
-std::string json_num(double v) {
-  if (!std::isfinite(v)) return "null";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.10g", v);
-  return b;
-}
-std::string json_str(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    if (static_cast<unsigned char>(c) < 0x20) {
-      char b[8];
-      std::snprintf(b, sizeof b, "\\u%04x", c);
-      o += b;
-      continue;
-    }
-    o += c;
-  }
-  return o + "\"";
-}
-std::string json_scores(const ClassScores& s) {
-  return "{\"precision\": " + json_num(s.precision) + ", \"recall\": " + json_num(s.recall) +
-         ", \"f1-score\": " + json_num(s.f1) + ", \"IOU\": " + json_num(s.iou) +
-         ", \"# points\": " + std::to_string(s.support) + "}";
+Json json_scores(const ClassScores& s) {
+  return Json{{"precision", s.precision}, {"recall", s.recall}, {"f1-score", s.f1}, {"IOU", s.iou},
+              {"# points", s.support}};
 }
 }  // namespace
 
@@ -175,28 +154,26 @@ std::string confusion_markdown(const ConfusionMatrix& cm) {
 }
 
 std::string to_json(const Metrics& m, const ConfusionMatrix* cm) {
-  std::ostringstream o;
-  o << "{\n  \"classes\": {";
-  for (size_t c = 0; c < m.per_class.size(); ++c)
-    o << (c ? ",\n" : "\n") << "    " << json_str(m.per_class[c].name) << ": " << json_scores(m.per_class[c]);
-  o << "\n  },\n  \"macro avg\": " << json_scores(m.macro) << ",\n  \"weighted avg\": " << json_scores(m.weighted)
-    << ",\n  \"accuracy\": " << json_num(m.accuracy) << ",\n  \"points\": " << m.total
-    << ",\n  \"ignored\": " << m.ignored;
+  Json j;
+  Json& classes = j["classes"] = Json::object();
+  for (const auto& c : m.per_class) classes[c.name] = json_scores(c);
+  j["macro avg"] = json_scores(m.macro);
+  j["weighted avg"] = json_scores(m.weighted);
+  j["accuracy"] = m.accuracy;
+  j["points"] = m.total;
+  j["ignored"] = m.ignored;
   if (cm) {
-    o << ",\n  \"confusion\": {\"labels\": [";
-    for (int c = 0; c < cm->num_classes(); ++c) o << (c ? ", " : "") << json_str(cm->names()[c]);
-    o << "], \"columns\": [";
-    for (int c = 0; c < cm->num_classes(); ++c) o << json_str(cm->names()[c]) << ", ";
-    o << "\"unlabelled\"], \"matrix\": [";
+    Json columns = cm->names();
+    columns.push_back("unlabelled");
+    Json matrix = Json::array();
     for (int t = 0; t < cm->num_classes(); ++t) {
-      o << (t ? ", " : "") << "[";
-      for (int p = 0; p <= cm->num_classes(); ++p) o << (p ? ", " : "") << cm->count(t, p);
-      o << "]";
+      Json row = Json::array();
+      for (int p = 0; p <= cm->num_classes(); ++p) row.push_back(cm->count(t, p));
+      matrix.push_back(std::move(row));
     }
-    o << "]}";
+    j["confusion"] = Json{{"labels", cm->names()}, {"columns", columns}, {"matrix", matrix}};
   }
-  o << "\n}\n";
-  return o.str();
+  return json_text(j, 2);
 }
 
 }  // namespace terraseg

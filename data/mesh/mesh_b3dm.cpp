@@ -1,7 +1,5 @@
 #include "data/mesh/mesh_b3dm.hpp"
 
-#include <yaml-cpp/yaml.h>
-
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -13,6 +11,7 @@
 #include <sstream>
 
 #include "data/core/error.hpp"
+#include "data/core/json.hpp"
 #include "data/core/log.hpp"
 #include "data/mesh/mesh_gltf.hpp"
 
@@ -34,18 +33,39 @@ uint32_t u32(const uint8_t* p) {
   return v;
 }
 
-// JSON through yaml-cpp (JSON is a YAML 1.2 flow document). Raw tabs are
-// invalid inside JSON strings, so turning them into spaces is lossless and
-// keeps yaml-cpp happy with tab-indented files.
-YAML::Node parse_json(std::string text, const std::string& name, const std::string& what) {
-  std::replace(text.begin(), text.end(), '\t', ' ');
+// A JSON table or tileset; b3dm pads its JSON with spaces or NULs. An empty
+// text gives null.
+Json parse_table(std::string text, const std::string& name, const std::string& what) {
   while (!text.empty() && (text.back() == '\0' || text.back() == ' ')) text.pop_back();  // b3dm padding
-  if (text.empty()) return YAML::Node();
+  if (text.empty()) return Json();
   try {
-    return YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw Error(name, what + " is not valid JSON: " + e.msg);
+    return Json::parse(text);
+  } catch (const Json::exception& e) {
+    throw Error(name, what + " is not valid JSON: " + e.what());
   }
+}
+
+// RTC_CENTER of a b3dm feature table: [x, y, z] or {byteOffset} into its binary part.
+Eigen::Vector3d rtc_center(const Json& r, const uint8_t* ft_bin, uint32_t ftb, const std::string& name) {
+  Eigen::Vector3d c;
+  if (r.is_array() && r.size() == 3) {
+    for (int k = 0; k < 3; ++k) {
+      if (!r[k].is_number()) throw Error(name, "b3dm feature table: RTC_CENTER is not numeric");
+      c[k] = r[k].get<double>();
+    }
+    return c;
+  }
+  if (!r.is_object() || !r.contains("byteOffset"))
+    throw Error(name, "b3dm feature table: RTC_CENTER must be [x, y, z] or {byteOffset}");
+  if (!r["byteOffset"].is_number_unsigned()) throw Error(name, "b3dm feature table: RTC_CENTER is not numeric");
+  const uint64_t bo = r["byteOffset"].get<uint64_t>();
+  if (bo + 12 > ftb) throw Error(name, "b3dm feature table: RTC_CENTER byteOffset out of range");
+  for (int k = 0; k < 3; ++k) {
+    float v;
+    std::memcpy(&v, ft_bin + bo + 4 * k, 4);
+    c[k] = v;
+  }
+  return c;
 }
 
 std::string printable_magic(const uint8_t* p) {
@@ -107,33 +127,16 @@ B3dmInfo parse_b3dm(const uint8_t* d, size_t size, const std::string& name) {
   info.glb_length = info.byte_length - info.glb_offset;
   if (info.glb_length < 12) throw Error(name, "b3dm holds no GLB payload");
   if (!info.feature_table_json.empty()) {
-    YAML::Node j = parse_json(info.feature_table_json, name, "b3dm feature table");
-    if (j && j.IsMap()) {
-      if (j["BATCH_LENGTH"]) {
-        try {
-          info.batch_length = j["BATCH_LENGTH"].as<uint32_t>();
-        } catch (const YAML::Exception&) {
+    const Json j = parse_table(info.feature_table_json, name, "b3dm feature table");
+    if (j.is_object()) {
+      if (j.contains("BATCH_LENGTH")) {
+        const Json& n = j["BATCH_LENGTH"];
+        if (!n.is_number_unsigned() || n.get<uint64_t>() > 0xFFFFFFFFu)
           throw Error(name, "b3dm feature table: BATCH_LENGTH is not an integer");
-        }
+        info.batch_length = n.get<uint32_t>();
       }
-      if (YAML::Node r = j["RTC_CENTER"]) {
-        try {
-          if (r.IsSequence() && r.size() == 3) {
-            for (int k = 0; k < 3; ++k) info.rtc_center[k] = r[k].as<double>();
-          } else if (r.IsMap() && r["byteOffset"]) {
-            uint32_t bo = r["byteOffset"].as<uint32_t>();
-            if (uint64_t(bo) + 12 > ftb) throw Error(name, "b3dm feature table: RTC_CENTER byteOffset out of range");
-            for (int k = 0; k < 3; ++k) {
-              float v;
-              std::memcpy(&v, ft_bin + bo + 4 * k, 4);
-              info.rtc_center[k] = v;
-            }
-          } else {
-            throw Error(name, "b3dm feature table: RTC_CENTER must be [x, y, z] or {byteOffset}");
-          }
-        } catch (const YAML::Exception&) {
-          throw Error(name, "b3dm feature table: RTC_CENTER is not numeric");
-        }
+      if (j.contains("RTC_CENTER")) {
+        info.rtc_center = rtc_center(j["RTC_CENTER"], ft_bin, ftb, name);
         info.has_rtc_center = true;
       }
     }
@@ -205,26 +208,31 @@ Mesh read_b3dm_file(const std::string& path, const MeshReadOptions& opt, B3dmInf
 
 // ---------------------------------------------------------------- tileset.json
 namespace {
-Eigen::Matrix4d tile_matrix(const YAML::Node& t, const std::string& name) {
+Eigen::Matrix4d tile_matrix(const Json& t, const std::string& name) {
   Eigen::Matrix4d M = Eigen::Matrix4d::Identity();
-  if (!t || !t["transform"]) return M;
-  const YAML::Node& a = t["transform"];
-  if (!a.IsSequence() || a.size() != 16) throw Error(name, "tile transform must have 16 numbers");
-  try {
-    for (int c = 0; c < 4; ++c)
-      for (int r = 0; r < 4; ++r) M(r, c) = a[c * 4 + r].as<double>();
-  } catch (const YAML::Exception&) {
-    throw Error(name, "tile transform is not numeric");
-  }
+  if (!t.is_object() || !t.contains("transform")) return M;
+  const Json& a = t["transform"];
+  if (!a.is_array() || a.size() != 16) throw Error(name, "tile transform must have 16 numbers");
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) {
+      const Json& v = a[size_t(c * 4 + r)];
+      if (!v.is_number()) throw Error(name, "tile transform is not numeric");
+      M(r, c) = v.get<double>();
+    }
   return M;
 }
 
-std::string content_uri(const YAML::Node& tile) {
-  YAML::Node c = tile["content"];
-  if (!c || !c.IsMap()) return "";
-  if (c["uri"]) return c["uri"].as<std::string>();
-  if (c["url"]) return c["url"].as<std::string>();
-  return "";
+// A string member of `o`, or "" when absent or not a string.
+std::string string_member(const Json& o, const char* key) {
+  const auto it = o.find(key);
+  return it != o.end() && it->is_string() ? it->get<std::string>() : std::string();
+}
+
+std::string content_uri(const Json& tile) {
+  const auto c = tile.find("content");
+  if (c == tile.end() || !c->is_object()) return "";
+  if (c->contains("uri")) return string_member(*c, "uri");
+  return string_member(*c, "url");
 }
 
 std::string lower(std::string s) {
@@ -238,23 +246,24 @@ void collect(const std::string& tileset_path, const MeshReadOptions& opt, const 
   std::ifstream f(tileset_path, std::ios::binary);
   if (!f) throw Error(tileset_path, "tileset not found or unreadable");
   std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  YAML::Node js = parse_json(text, tileset_path, "tileset");
-  if (!js || !js.IsMap() || !js["root"] || !js["root"].IsMap())
+  const Json js = parse_table(text, tileset_path, "tileset");
+  if (!js.is_object() || !js.contains("root") || !js["root"].is_object())
     throw Error(tileset_path, "not a 3D Tiles tileset (no 'root' tile)");
   const fs::path dir = fs::path(tileset_path).parent_path();
-  std::function<void(const YAML::Node&, const Eigen::Matrix4d&, const std::string&, int)> visit =
-      [&](const YAML::Node& tile, const Eigen::Matrix4d& P, const std::string& parent_refine, int depth) {
+  std::function<void(const Json&, const Eigen::Matrix4d&, const std::string&, int)> visit =
+      [&](const Json& tile, const Eigen::Matrix4d& P, const std::string& parent_refine, int depth) {
         if (depth > 64) throw Error(tileset_path, "tile tree deeper than 64 levels");
         const Eigen::Matrix4d T = P * tile_matrix(tile, tileset_path);
-        std::string refine = tile["refine"] ? lower(tile["refine"].as<std::string>()) : parent_refine;
+        if (!tile.is_object()) throw Error(tileset_path, "a tile is not a JSON object");
+        const std::string refine = tile.contains("refine") ? lower(string_member(tile, "refine")) : parent_refine;
         double ge = 0;
-        try {
-          if (tile["geometricError"]) ge = tile["geometricError"].as<double>();
-        } catch (const YAML::Exception&) {
-          throw Error(tileset_path, "geometricError is not a number");
+        if (tile.contains("geometricError")) {
+          if (!tile["geometricError"].is_number()) throw Error(tileset_path, "geometricError is not a number");
+          ge = tile["geometricError"].get<double>();
         }
-        const YAML::Node children = tile["children"];
-        const bool has_children = children && children.IsSequence() && children.size() > 0;
+        static const Json kNoChildren = Json::array();
+        const Json& children = tile.contains("children") ? tile["children"] : kNoChildren;
+        const bool has_children = children.is_array() && !children.empty();
         const bool refine_here = has_children && ge > opt.tileset_max_geometric_error;
         std::string uri = content_uri(tile);
         if (!uri.empty() && uri.rfind("data:", 0) != 0) {

@@ -3,7 +3,6 @@
 #include <draco/compression/decode.h>
 #include <draco/core/decoder_buffer.h>
 #include <tiny_gltf.h>
-#include <yaml-cpp/yaml.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -15,6 +14,7 @@
 #include <set>
 
 #include "data/core/error.hpp"
+#include "data/core/json.hpp"
 #include "data/core/log.hpp"
 
 namespace fs = std::filesystem;
@@ -475,79 +475,38 @@ Mesh convert_model(const tinygltf::Model& model, const std::string& name, const 
   return out;
 }
 
-// Offsets of the '{' that opens each element of the root object's array `key`.
-std::vector<size_t> root_array_objects(const std::string& s, const std::string& key) {
-  std::vector<size_t> out;
-  int depth = 0, array_depth = -1;
-  std::string last_string;
-  bool expect_array = false;
-  for (size_t i = 0; i < s.size(); ++i) {
-    char c = s[i];
-    if (c == '"') {
-      size_t j = i + 1;
-      std::string str;
-      while (j < s.size() && s[j] != '"') {
-        if (s[j] == '\\' && j + 1 < s.size()) ++j;
-        str += s[j++];
-      }
-      last_string = str;
-      i = j;
-      continue;
-    }
-    if (c == ':') {
-      expect_array = depth == 1 && last_string == key;
-      continue;
-    }
-    if (c == '[' || c == '{') {
-      if (c == '[' && expect_array && array_depth < 0) array_depth = depth;
-      else if (c == '{' && array_depth >= 0 && depth == array_depth + 1) out.push_back(i);
-      expect_array = false;
-      ++depth;
-      continue;
-    }
-    if (c == ']' || c == '}') {
-      --depth;
-      if (c == ']' && depth == array_depth) return out;
-      continue;
-    }
-    if (c != ' ' && c != '\n' && c != '\r' && c != '\t') expect_array = false;
-  }
-  return out;
-}
-
 // tinygltf 2.7 (built without Draco) rejects an indices accessor without a
 // bufferView, which is how Draco primitives are written. Give such accessors
 // the primitive's Draco bufferView (never read: the faces come from Draco).
+// Returns `json` unchanged when nothing needs the fix or it does not parse
+// (tinygltf then reports the syntax error).
 std::string patch_draco_indices(const std::string& json, const std::string& name) {
-  YAML::Node root;
-  try {
-    std::string t = json;
-    std::replace(t.begin(), t.end(), '\t', ' ');
-    root = YAML::Load(t);
-  } catch (const YAML::Exception&) {
-    return json;  // let tinygltf report the syntax error
-  }
-  if (!root.IsMap() || !root["meshes"] || !root["accessors"]) return json;
-  std::map<int, int> fix;  // accessor -> bufferView
-  try {
-    for (const auto& mesh : root["meshes"])
-      for (const auto& p : mesh["primitives"]) {
-        if (!p["indices"] || !p["extensions"] || !p["extensions"]["KHR_draco_mesh_compression"]) continue;
-        int acc = p["indices"].as<int>();
-        int bv = p["extensions"]["KHR_draco_mesh_compression"]["bufferView"].as<int>();
-        if (acc >= 0 && size_t(acc) < root["accessors"].size() && !root["accessors"][acc]["bufferView"]) fix[acc] = bv;
-      }
-  } catch (const YAML::Exception&) {
+  Json root = Json::parse(json, nullptr, false);
+  if (root.is_discarded() || !root.is_object() || !root.contains("meshes") || !root.contains("accessors"))
     return json;
+  Json& accessors = root["accessors"];
+  if (!accessors.is_array() || !root["meshes"].is_array()) return json;
+  bool fixed = false;
+  for (const auto& mesh : root["meshes"]) {
+    if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
+    for (const auto& p : mesh["primitives"]) {
+      if (!p.is_object() || !p.contains("indices") || !p.contains("extensions")) continue;
+      const Json& ext = p["extensions"];
+      if (!ext.is_object() || !ext.contains("KHR_draco_mesh_compression")) continue;
+      const Json& draco = ext["KHR_draco_mesh_compression"];
+      if (!p["indices"].is_number_integer() || !draco.is_object() || !draco.contains("bufferView") ||
+          !draco["bufferView"].is_number_integer())
+        return json;
+      const long long acc = p["indices"].get<long long>();
+      if (acc < 0 || size_t(acc) >= accessors.size()) continue;
+      Json& a = accessors[size_t(acc)];
+      if (!a.is_object()) throw Error(name, "corrupt glTF JSON (accessors)");
+      if (a.contains("bufferView")) continue;
+      a["bufferView"] = draco["bufferView"];
+      fixed = true;
+    }
   }
-  if (fix.empty()) return json;
-  auto starts = root_array_objects(json, "accessors");
-  std::string out = json;
-  for (auto it = fix.rbegin(); it != fix.rend(); ++it) {
-    if (size_t(it->first) >= starts.size()) throw Error(name, "corrupt glTF JSON (accessors)");
-    out.insert(starts[size_t(it->first)] + 1, "\"bufferView\":" + std::to_string(it->second) + ",");
-  }
-  return out;
+  return fixed ? root.dump(-1, ' ', false, Json::error_handler_t::replace) : json;
 }
 
 Mesh load(bool binary, const uint8_t* data, size_t size, const std::string& name, const std::string& base_dir,

@@ -9,6 +9,7 @@
 
 #include "data/core/atomic_file.hpp"
 #include "data/core/error.hpp"
+#include "data/core/json.hpp"
 #include "data/core/log.hpp"
 #include "data/geom/neighbors.hpp"
 
@@ -27,6 +28,35 @@ int32_t majority(const std::map<int32_t, uint32_t>& h) {
       bc = n;
     }
   return best;
+}
+
+// Rounded to `decimals` places (areas in m² to 0.1 mm², fractions to 1e-6).
+double rounded(double v, int decimals) {
+  const double f = std::pow(10.0, decimals);
+  return std::round(v * f) / f;
+}
+
+// <prefix>_areas.json: the transfer's counts and the per-class face areas.
+Json areas_json(const FaceLabelStats& st, const std::vector<ClassArea>& areas) {
+  double total = 0;
+  for (const auto& a : areas) total += a.area;
+  Json j{{"faces", st.faces},
+         {"voted_faces", st.voted},
+         {"filled_faces", st.filled},
+         {"unlabelled_faces", st.unlabelled},
+         {"points", st.points},
+         {"points_used", st.points_used},
+         {"transfer_samples", st.samples},
+         {"used_face_index", st.used_face_index},
+         {"total_area_m2", rounded(total, 4)}};
+  Json& classes = j["classes"] = Json::array();
+  for (const auto& a : areas)
+    classes.push_back(Json{{"code", a.code},
+                           {"name", a.name},
+                           {"faces", a.faces},
+                           {"area_m2", rounded(a.area, 4)},
+                           {"fraction", rounded(total > 0 ? a.area / total : 0.0, 6)}});
+  return j;
 }
 }  // namespace
 
@@ -207,21 +237,7 @@ std::vector<std::string> write_labelled_mesh(const Mesh& mesh, const std::vector
   {
     std::ofstream o(out.temp_path());
     if (!o) throw Error(jpath, "cannot write");
-    double total = 0;
-    for (const auto& a : areas) total += a.area;
-    char buf[256];
-    o << "{\n  \"faces\": " << st.faces << ",\n  \"voted_faces\": " << st.voted << ",\n  \"filled_faces\": " << st.filled
-      << ",\n  \"unlabelled_faces\": " << st.unlabelled << ",\n  \"points\": " << st.points
-      << ",\n  \"points_used\": " << st.points_used << ",\n  \"transfer_samples\": " << st.samples << ",\n  \"used_face_index\": " << (st.used_face_index ? "true" : "false");
-    std::snprintf(buf, sizeof buf, ",\n  \"total_area_m2\": %.4f,\n  \"classes\": [", total);
-    o << buf;
-    for (size_t i = 0; i < areas.size(); ++i) {
-      const auto& a = areas[i];
-      std::snprintf(buf, sizeof buf, "%s\n    {\"code\": %d, \"name\": \"%s\", \"faces\": %zu, \"area_m2\": %.4f, \"fraction\": %.6f}",
-                    i ? "," : "", a.code, a.name.c_str(), a.faces, a.area, total > 0 ? a.area / total : 0.0);
-      o << buf;
-    }
-    o << "\n  ]\n}\n";
+    o << json_text(areas_json(st, areas), 2);
     if (!o) throw Error(jpath, "write failed");
   }
   out.commit();

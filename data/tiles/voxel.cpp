@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include "data/core/error.hpp"
+#include "data/geom/raster.hpp"
 
 namespace terraseg {
 
@@ -42,25 +43,6 @@ struct Acc {
   uint32_t votes[3] = {0, 0, 0};
   uint32_t multi = 0, not_last = 0;  // points that are one of several returns / not the last one
 };
-
-// 1D sliding min/max (van Herk style would be O(n); windows here are tiny, so direct).
-template <bool kMin>
-void filter_1d(std::vector<float>& v, int nx, int ny, int radius, bool along_x) {
-  if (radius <= 0) return;
-  std::vector<float> out(v.size());
-  for (int a = 0; a < (along_x ? ny : nx); ++a) {
-    for (int b = 0; b < (along_x ? nx : ny); ++b) {
-      float best = kMin ? std::numeric_limits<float>::max() : std::numeric_limits<float>::lowest();
-      int lo = std::max(0, b - radius), hi = std::min((along_x ? nx : ny) - 1, b + radius);
-      for (int c = lo; c <= hi; ++c) {
-        float x = along_x ? v[size_t(c) * ny + a] : v[size_t(a) * ny + c];
-        best = kMin ? std::min(best, x) : std::max(best, x);
-      }
-      (along_x ? out[size_t(b) * ny + a] : out[size_t(a) * ny + b]) = best;
-    }
-  }
-  v.swap(out);
-}
 
 void box_1d(std::vector<float>& v, int nx, int ny, int radius, bool along_x) {
   if (radius <= 0) return;
@@ -140,10 +122,7 @@ Dtm estimate_dtm(const std::vector<float>& px, const std::vector<float>& py, con
     d.z.swap(nz);
   }
   int r_open = int(std::lround(cfg.dtm_open / d.cell / 2));
-  filter_1d<true>(d.z, n, n, r_open, true);
-  filter_1d<true>(d.z, n, n, r_open, false);
-  filter_1d<false>(d.z, n, n, r_open, true);
-  filter_1d<false>(d.z, n, n, r_open, false);
+  raster::opening(d.z, n, n, r_open);
   int r_s = int(std::lround(cfg.dtm_smooth / d.cell / 2));
   box_1d(d.z, n, n, r_s, true);
   box_1d(d.z, n, n, r_s, false);
@@ -197,31 +176,34 @@ Tiling make_tiling(const VoxelConfig& cfg, const Eigen::Vector2d& min_xy, const 
   return t;
 }
 
-VoxelTile voxelize_points(const TilePoints& pts, const VoxelConfig& cfg, const Eigen::Vector2d& core_min,
-                          double z_ref, std::vector<int32_t>* point_voxel) {
-  const int N = cfg.tile_nxy(), NZ = cfg.tile_z;
-  const float vs = float(cfg.voxel_size), inv = 1.f / vs;
-  const float halo_m = float(cfg.halo_m());
-  const double ext = N * cfg.voxel_size;
+namespace {
 
-  VoxelTile t;
-  t.nx = t.ny = N;
-  t.nz = NZ;
-  t.halo = cfg.halo;
-  t.voxel_size = cfg.voxel_size;
-  t.feature_names = voxel_feature_names();
-  const bool labelled = pts.cls != nullptr;
-  const bool colour = pts.rgb != nullptr;
-  // Return information counts only where some point of the tile is one of several
-  // returns: single-return captures (photogrammetry, meshes, some LiDAR exports)
-  // read as "no return information", not as "nothing is penetrable".
-  bool returns = false;
-  if (pts.returns)
-    for (size_t i = 0; i < pts.n && !returns; ++i) returns = (pts.returns[i] & kMultiReturn) != 0;
+// The tile's voxel grid: N x N columns of NZ layers of vs metres.
+struct Grid {
+  int N, NZ;
+  float vs, inv, halo_m;
+  explicit Grid(const VoxelConfig& cfg)
+      : N(cfg.tile_nxy()),
+        NZ(cfg.tile_z),
+        vs(float(cfg.voxel_size)),
+        inv(1.f / float(cfg.voxel_size)),
+        halo_m(float(cfg.halo_m())) {}
+};
 
-  // 1. Column of every point (relative to the extent corner), and points inside the extent.
-  std::vector<int32_t> col(pts.n);
+// Step 1: column of every point (-1 outside the extent) and the coordinates,
+// relative to the extent corner, of the points inside.
+struct Columns {
+  std::vector<int32_t> col;
   std::vector<float> ex, ey, ez;
+};
+
+Columns columns_of(const TilePoints& pts, const Grid& g) {
+  const int N = g.N;
+  const float vs = g.vs, inv = g.inv, halo_m = g.halo_m;
+  Columns cs;
+  std::vector<int32_t>& col = cs.col;
+  std::vector<float>&ex = cs.ex, &ey = cs.ey, &ez = cs.ez;
+  col.resize(pts.n);
   ex.reserve(pts.n), ey.reserve(pts.n), ez.reserve(pts.n);
   for (size_t i = 0; i < pts.n; ++i) {
     float x = pts.x[i] + halo_m, y = pts.y[i] + halo_m;
@@ -238,43 +220,70 @@ VoxelTile voxelize_points(const TilePoints& pts, const VoxelConfig& cfg, const E
     col[i] = ix * N + iy;
     ex.push_back(x), ey.push_back(y), ez.push_back(pts.z[i]);
   }
+  return cs;
+}
 
-  // 2. Anchors.
-  float zlow = percentile(ez, cfg.tile_min_percentile);
-  float ref = zlow - float(cfg.z_margin);  // origin.z relative to z_ref
-  std::vector<float> dtm_col(size_t(N) * N, zlow);  // DTM height per column (relative to z_ref)
-  if (cfg.z_anchor == "ground" && !ez.empty()) {
-    Dtm d = estimate_dtm(ex, ey, ez, ext, cfg);
+// Step 2: the tile's low height, its origin z and the anchor of every column
+// (the DTM with z_anchor "ground", else 0). Heights relative to z_ref.
+struct Anchors {
+  float zlow = 0, ref = 0;
+  std::vector<float> dtm_col;  // DTM height per column
+};
+
+Anchors anchor_columns(const Columns& cs, const VoxelConfig& cfg, const Grid& g, const Eigen::Vector2d& core_min,
+                       double z_ref, VoxelTile& t) {
+  const int N = g.N;
+  const float vs = g.vs, inv = g.inv;
+  Anchors an;
+  an.zlow = percentile(cs.ez, cfg.tile_min_percentile);
+  an.ref = an.zlow - float(cfg.z_margin);  // origin.z relative to z_ref
+  an.dtm_col.assign(size_t(N) * N, an.zlow);
+  if (cfg.z_anchor == "ground" && !cs.ez.empty()) {
+    Dtm d = estimate_dtm(cs.ex, cs.ey, cs.ez, N * cfg.voxel_size, cfg);
     for (int i = 0; i < N; ++i)
-      for (int j = 0; j < N; ++j) dtm_col[size_t(i) * N + j] = d.at((i + 0.5) * vs, (j + 0.5) * vs);
-    float mn = *std::min_element(dtm_col.begin(), dtm_col.end());
-    ref = std::min(ref, mn - float(cfg.z_margin));
+      for (int j = 0; j < N; ++j) an.dtm_col[size_t(i) * N + j] = d.at((i + 0.5) * vs, (j + 0.5) * vs);
+    float mn = *std::min_element(an.dtm_col.begin(), an.dtm_col.end());
+    an.ref = std::min(an.ref, mn - float(cfg.z_margin));
   }
-  t.origin = Eigen::Vector3d(core_min.x() - cfg.halo_m(), core_min.y() - cfg.halo_m(), z_ref + ref);
+  t.origin = Eigen::Vector3d(core_min.x() - cfg.halo_m(), core_min.y() - cfg.halo_m(), z_ref + an.ref);
   t.column_anchor.resize(size_t(N) * N);
   for (size_t c = 0; c < t.column_anchor.size(); ++c) {
-    float a = cfg.z_anchor == "ground" ? dtm_col[c] - float(cfg.z_margin) - ref : 0.f;
+    float a = cfg.z_anchor == "ground" ? an.dtm_col[c] - float(cfg.z_margin) - an.ref : 0.f;
     t.column_anchor[c] = std::floor(a * inv + 1e-4f) * vs;  // multiple of the voxel size
   }
+  return an;
+}
 
-  // 3. Accumulate per voxel in a dense grid.
-  std::vector<int32_t> grid(size_t(N) * N * NZ, -1);
+// Step 3: per-voxel sums in a dense grid (grid: voxel of each cell or -1;
+// pv: voxel of each point or -1).
+struct Accumulated {
+  std::vector<int32_t> grid;
   std::vector<Acc> acc;
-  acc.reserve(pts.n / 2 + 16);
-  std::vector<int32_t> pv(pts.n, -1);
+  std::vector<int32_t> pv;
+};
+
+Accumulated accumulate(const TilePoints& pts, const std::vector<int32_t>& col, float ref, const VoxelTile& t,
+                       const Grid& g, bool returns) {
+  const int N = g.N, NZ = g.NZ;
+  const float vs = g.vs, inv = g.inv, halo_m = g.halo_m;
+  const bool labelled = pts.cls != nullptr, colour = pts.rgb != nullptr;
+  Accumulated r;
+  r.grid.assign(size_t(N) * N * NZ, -1);
+  r.acc.reserve(pts.n / 2 + 16);
+  r.pv.assign(pts.n, -1);
   for (size_t i = 0; i < pts.n; ++i) {
     int c = col[i];
     if (c < 0) continue;
     float zr = pts.z[i] - ref - t.column_anchor[c];
     int iz = std::clamp(int(std::floor(zr * inv)), 0, NZ - 1);
     size_t key = size_t(c) * NZ + iz;
-    int32_t v = grid[key];
+    int32_t v = r.grid[key];
     if (v < 0) {
-      v = grid[key] = int32_t(acc.size());
-      acc.emplace_back();
+      v = r.grid[key] = int32_t(r.acc.size());
+      r.acc.emplace_back();
     }
-    pv[i] = v;
-    Acc& a = acc[v];
+    r.pv[i] = v;
+    Acc& a = r.acc[v];
     int ix = c / N, iy = c % N;
     float lx = pts.x[i] + halo_m - ix * vs, ly = pts.y[i] + halo_m - iy * vs, lz = zr - iz * vs;
     a.n++;
@@ -287,50 +296,65 @@ VoxelTile voxelize_points(const TilePoints& pts, const VoxelConfig& cfg, const E
       a.not_last += (pts.returns[i] & kNotLastReturn) != 0;
     }
   }
+  return r;
+}
 
-  // 4. Deterministic voxel order (x, y, z), independent of the point order.
-  const size_t V = acc.size();
+// Step 4: deterministic voxel order (x, y, z), independent of the point order;
+// fills t.coords.
+void order_voxels(Accumulated& r, const Grid& g, VoxelTile& t) {
+  const int N = g.N, NZ = g.NZ;
+  const size_t V = r.acc.size();
   std::vector<int32_t> remap(V);
   t.coords.resize(V);
-  {
-    int32_t next = 0;
-    for (size_t key = 0; key < grid.size(); ++key) {
-      int32_t v = grid[key];
-      if (v < 0) continue;
-      remap[v] = next;
-      grid[key] = next;
-      size_t c = key / NZ;
-      t.coords[next] = {int16_t(c / N), int16_t(c % N), int16_t(key % NZ)};
-      ++next;
-    }
+  int32_t next = 0;
+  for (size_t key = 0; key < r.grid.size(); ++key) {
+    int32_t v = r.grid[key];
+    if (v < 0) continue;
+    remap[v] = next;
+    r.grid[key] = next;
+    size_t c = key / NZ;
+    t.coords[next] = {int16_t(c / N), int16_t(c % N), int16_t(key % NZ)};
+    ++next;
   }
-  {
-    std::vector<Acc> sorted(V);
-    for (size_t v = 0; v < V; ++v) sorted[remap[v]] = acc[v];
-    acc.swap(sorted);
-  }
-  for (auto& p : pv)
+  std::vector<Acc> sorted(V);
+  for (size_t v = 0; v < V; ++v) sorted[remap[v]] = r.acc[v];
+  r.acc.swap(sorted);
+  for (auto& p : r.pv)
     if (p >= 0) p = remap[p];
+}
 
-  // 5. Per-voxel means (about the voxel corner) and first/second raw moments in
-  // the tile frame (x, y from the extent corner, z = layer index * vs), so a
-  // neighbourhood's moments are plain sums.
-  std::vector<Eigen::Vector3f> mean(V);
-  struct Mom {
-    double m[9];  // x y z xx xy xz yy yz zz
-  };
-  std::vector<Mom> mom(V);
-  std::vector<int16_t> top(size_t(N) * N, -1);
+// Step 5: per-voxel means (about the voxel corner) and first/second raw
+// moments in the tile frame (x, y from the extent corner, z = layer index *
+// vs), so a neighbourhood's moments are plain sums; the top layer of each
+// column; the mean point count per voxel.
+struct Mom {
+  double m[9];  // x y z xx xy xz yy yz zz
+};
+struct Moments {
+  std::vector<Eigen::Vector3f> mean;
+  std::vector<Mom> mom;
+  std::vector<int16_t> top;
+  float mean_n = 1.f;
+};
+
+Moments voxel_moments(const std::vector<Acc>& acc, const VoxelTile& t, const Grid& g) {
+  const int N = g.N;
+  const float vs = g.vs;
+  const size_t V = acc.size();
+  Moments r;
+  r.mean.resize(V);
+  r.mom.resize(V);
+  r.top.assign(size_t(N) * N, -1);
   double total_n = 0;
   for (size_t v = 0; v < V; ++v) {
     const Acc& a = acc[v];
     const double in = 1.0 / a.n;
-    mean[v] = Eigen::Vector3f(a.sx, a.sy, a.sz) * float(in);
+    r.mean[v] = Eigen::Vector3f(a.sx, a.sy, a.sz) * float(in);
     const auto& cv = t.coords[v];
     // offset of the voxel corner; E[(p+o)(p+o)^T] = E[pp^T] + o E[p]^T + E[p] o^T + o o^T
     const double ox = cv[0] * double(vs), oy = cv[1] * double(vs), oz = cv[2] * double(vs);
     const double mx = a.sx * in, my = a.sy * in, mz = a.sz * in;
-    Mom& M = mom[v];
+    Mom& M = r.mom[v];
     M.m[0] = mx + ox, M.m[1] = my + oy, M.m[2] = mz + oz;
     M.m[3] = a.sxx * in + 2 * ox * mx + ox * ox;
     M.m[4] = a.sxy * in + ox * my + oy * mx + ox * oy;
@@ -339,89 +363,112 @@ VoxelTile voxelize_points(const TilePoints& pts, const VoxelConfig& cfg, const E
     M.m[7] = a.syz * in + oy * mz + oz * my + oy * oz;
     M.m[8] = a.szz * in + 2 * oz * mz + oz * oz;
     size_t c = size_t(cv[0]) * N + cv[1];
-    top[c] = std::max(top[c], cv[2]);
+    r.top[c] = std::max(r.top[c], cv[2]);
     total_n += a.n;
   }
-  const float mean_n = V ? float(total_n / V) : 1.f;
+  r.mean_n = V ? float(total_n / V) : 1.f;
+  return r;
+}
 
-  // 6. Features.
+// Summed moments of the occupied voxels within geom_radius of voxel v (each
+// voxel weighted equally); m: their count, npts: their points.
+void neighbourhood_moments(size_t v, const Accumulated& r, const Moments& mo, const VoxelTile& t, const Grid& g,
+                           int R, double S[9], int& m, uint32_t& npts) {
+  const int N = g.N, NZ = g.NZ;
+  const float vs = g.vs, inv = g.inv;
+  const auto& cv = t.coords[v];
+  const size_t c = size_t(cv[0]) * N + cv[1];
+  for (int dx = -R; dx <= R; ++dx) {
+    int x = cv[0] + dx;
+    if (x < 0 || x >= N) continue;
+    for (int dy = -R; dy <= R; ++dy) {
+      int y = cv[1] + dy;
+      if (y < 0 || y >= N) continue;
+      size_t cc = size_t(x) * N + y;
+      // Neighbouring columns can have other anchors: compare in metres.
+      float dz_anchor = t.column_anchor[cc] - t.column_anchor[c];
+      int zshift = int(std::lround(dz_anchor * inv));
+      for (int dz = -R; dz <= R; ++dz) {
+        int z = cv[2] + dz - zshift;
+        if (z < 0 || z >= NZ) continue;
+        int32_t w = r.grid[cc * NZ + z];
+        if (w < 0) continue;
+        if (zshift == 0) {
+          const double* q = mo.mom[w].m;
+          for (int k = 0; k < 9; ++k) S[k] += q[k];
+        } else {  // the neighbour's layers are shifted: express it in this column's layer frame
+          const double* q = mo.mom[w].m;
+          const double sz = double(zshift) * vs;  // z_here = z_there + sz
+          S[0] += q[0], S[1] += q[1], S[2] += q[2] + sz;
+          S[3] += q[3], S[4] += q[4], S[5] += q[5] + sz * q[0];
+          S[6] += q[6], S[7] += q[7] + sz * q[1], S[8] += q[8] + 2 * sz * q[2] + sz * sz;
+        }
+        ++m;
+        npts += r.acc[w].n;
+      }
+    }
+  }
+}
+
+// Linearity, planarity, sphericity, verticality and roughness of voxel v's
+// neighbourhood (left 0 with fewer than 3 points or a degenerate spread).
+void shape_features(size_t v, const Accumulated& r, const Moments& mo, const VoxelTile& t, const Grid& g,
+                    const VoxelConfig& cfg, float* f) {
+  double S[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+  int m = 0;
+  uint32_t npts = 0;
+  neighbourhood_moments(v, r, mo, t, g, cfg.geom_radius, S, m, npts);
+  if (npts < 3) return;
+  const double im = 1.0 / m;
+  const double ux = S[0] * im, uy = S[1] * im, uz = S[2] * im;
+  Eigen::Matrix3d C;
+  C(0, 0) = S[3] * im - ux * ux;
+  C(0, 1) = C(1, 0) = S[4] * im - ux * uy;
+  C(0, 2) = C(2, 0) = S[5] * im - ux * uz;
+  C(1, 1) = S[6] * im - uy * uy;
+  C(1, 2) = C(2, 1) = S[7] * im - uy * uz;
+  C(2, 2) = S[8] * im - uz * uz;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+  es.computeDirect(C);
+  Eigen::Vector3d ev = es.eigenvalues().cwiseMax(0.0);  // ascending
+  double l1 = ev[2], l2 = ev[1], l3 = ev[0];
+  if (l1 > 1e-12) {
+    f[fLinearity] = float((l1 - l2) / l1);
+    f[fPlanarity] = float((l2 - l3) / l1);
+    f[fSphericity] = float(l3 / l1);
+    f[fVerticality] = float(1.0 - std::fabs(es.eigenvectors().col(0).z()));
+    f[fRoughness] = clampf(float(std::sqrt(l3) / cfg.roughness_scale), 0.f, 1.f);
+  }
+}
+
+// Step 6: the features, point counts and majority labels of every voxel.
+void voxel_features(const TilePoints& pts, const Accumulated& r, const Moments& mo, const Anchors& an,
+                    const Grid& g, const VoxelConfig& cfg, bool returns, VoxelTile& t) {
+  const int N = g.N, NZ = g.NZ;
+  const float vs = g.vs, inv = g.inv;
+  const bool labelled = pts.cls != nullptr, colour = pts.rgb != nullptr;
+  const size_t V = r.acc.size();
   const int F = kNumFeat;
   t.features.assign(V * F, 0.f);
   t.point_count.resize(V);
   if (labelled) t.labels.resize(V);
-  const int R = cfg.geom_radius;
   const float extent_m = NZ * vs;
   const float log_h = std::log1p(50.f);
   for (size_t v = 0; v < V; ++v) {
-    const Acc& a = acc[v];
+    const Acc& a = r.acc[v];
     const auto& cv = t.coords[v];
     float* f = &t.features[v * F];
     size_t c = size_t(cv[0]) * N + cv[1];
-    float zmean = ref + t.column_anchor[c] + cv[2] * vs + mean[v].z();  // relative to z_ref
+    float zmean = an.ref + t.column_anchor[c] + cv[2] * vs + mo.mean[v].z();  // relative to z_ref
     f[fOcc] = 1.f;
-    f[fCount] = float(a.n) / (float(a.n) + mean_n);
-    f[fZRel] = clampf((zmean - ref - t.column_anchor[c]) / extent_m, 0.f, 1.f);
-    float h = zmean - dtm_col[c];
+    f[fCount] = float(a.n) / (float(a.n) + mo.mean_n);
+    f[fZRel] = clampf((zmean - an.ref - t.column_anchor[c]) / extent_m, 0.f, 1.f);
+    float h = zmean - an.dtm_col[c];
     f[fHag] = (h >= 0 ? 1.f : -1.f) * std::log1p(std::fabs(h)) / log_h;
-    f[fZTile] = clampf((zmean - zlow) / extent_m, -0.5f, 1.5f);
-    f[fZInVoxel] = clampf(mean[v].z() * inv, 0.f, 1.f);
-    // Neighbourhood covariance: each occupied voxel weighted equally.
-    double S[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
-    int m = 0;
-    uint32_t npts = 0;
-    for (int dx = -R; dx <= R; ++dx) {
-      int x = cv[0] + dx;
-      if (x < 0 || x >= N) continue;
-      for (int dy = -R; dy <= R; ++dy) {
-        int y = cv[1] + dy;
-        if (y < 0 || y >= N) continue;
-        size_t cc = size_t(x) * N + y;
-        // Neighbouring columns can have other anchors: compare in metres.
-        float dz_anchor = t.column_anchor[cc] - t.column_anchor[c];
-        int zshift = int(std::lround(dz_anchor * inv));
-        for (int dz = -R; dz <= R; ++dz) {
-          int z = cv[2] + dz - zshift;
-          if (z < 0 || z >= NZ) continue;
-          int32_t w = grid[cc * NZ + z];
-          if (w < 0) continue;
-          if (zshift == 0) {
-            const double* q = mom[w].m;
-            for (int k = 0; k < 9; ++k) S[k] += q[k];
-          } else {  // the neighbour's layers are shifted: express it in this column's layer frame
-            const double* q = mom[w].m;
-            const double sz = double(zshift) * vs;  // z_here = z_there + sz
-            S[0] += q[0], S[1] += q[1], S[2] += q[2] + sz;
-            S[3] += q[3], S[4] += q[4], S[5] += q[5] + sz * q[0];
-            S[6] += q[6], S[7] += q[7] + sz * q[1], S[8] += q[8] + 2 * sz * q[2] + sz * sz;
-          }
-          ++m;
-          npts += acc[w].n;
-        }
-      }
-    }
-    if (npts >= 3) {
-      const double im = 1.0 / m;
-      const double ux = S[0] * im, uy = S[1] * im, uz = S[2] * im;
-      Eigen::Matrix3d C;
-      C(0, 0) = S[3] * im - ux * ux;
-      C(0, 1) = C(1, 0) = S[4] * im - ux * uy;
-      C(0, 2) = C(2, 0) = S[5] * im - ux * uz;
-      C(1, 1) = S[6] * im - uy * uy;
-      C(1, 2) = C(2, 1) = S[7] * im - uy * uz;
-      C(2, 2) = S[8] * im - uz * uz;
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-      es.computeDirect(C);
-      Eigen::Vector3d ev = es.eigenvalues().cwiseMax(0.0);  // ascending
-      double l1 = ev[2], l2 = ev[1], l3 = ev[0];
-      if (l1 > 1e-12) {
-        f[fLinearity] = float((l1 - l2) / l1);
-        f[fPlanarity] = float((l2 - l3) / l1);
-        f[fSphericity] = float(l3 / l1);
-        f[fVerticality] = float(1.0 - std::fabs(es.eigenvectors().col(0).z()));
-        f[fRoughness] = clampf(float(std::sqrt(l3) / cfg.roughness_scale), 0.f, 1.f);
-      }
-    }
-    f[fDepth] = clampf((top[c] - cv[2]) * vs / float(cfg.depth_scale), 0.f, 1.f);
+    f[fZTile] = clampf((zmean - an.zlow) / extent_m, -0.5f, 1.5f);
+    f[fZInVoxel] = clampf(mo.mean[v].z() * inv, 0.f, 1.f);
+    shape_features(v, r, mo, t, g, cfg, f);
+    f[fDepth] = clampf((mo.top[c] - cv[2]) * vs / float(cfg.depth_scale), 0.f, 1.f);
     if (colour) {
       float s = float(pts.rgb_scale) / a.n;
       f[fR] = clampf(a.r * s, 0.f, 1.f);
@@ -443,7 +490,32 @@ VoxelTile voxelize_points(const TilePoints& pts, const VoxelConfig& cfg, const E
       t.labels[v] = best;
     }
   }
-  if (point_voxel) point_voxel->swap(pv);
+}
+
+}  // namespace
+
+VoxelTile voxelize_points(const TilePoints& pts, const VoxelConfig& cfg, const Eigen::Vector2d& core_min,
+                          double z_ref, std::vector<int32_t>* point_voxel) {
+  const Grid g(cfg);
+  VoxelTile t;
+  t.nx = t.ny = g.N;
+  t.nz = g.NZ;
+  t.halo = cfg.halo;
+  t.voxel_size = cfg.voxel_size;
+  t.feature_names = voxel_feature_names();
+  // Return information counts only where some point of the tile is one of several
+  // returns: single-return captures (photogrammetry, meshes, some LiDAR exports)
+  // read as "no return information", not as "nothing is penetrable".
+  bool returns = false;
+  if (pts.returns)
+    for (size_t i = 0; i < pts.n && !returns; ++i) returns = (pts.returns[i] & kMultiReturn) != 0;
+  const Columns cs = columns_of(pts, g);
+  const Anchors an = anchor_columns(cs, cfg, g, core_min, z_ref, t);
+  Accumulated r = accumulate(pts, cs.col, an.ref, t, g, returns);
+  order_voxels(r, g, t);
+  const Moments mo = voxel_moments(r.acc, t, g);
+  voxel_features(pts, r, mo, an, g, cfg, returns, t);
+  if (point_voxel) point_voxel->swap(r.pv);
   return t;
 }
 

@@ -145,7 +145,7 @@ TEST(MeshLabels, WritersPerClassPlyGroups) {
   b.bounds(lo, hi);
   EXPECT_NEAR(lo.x(), 700006, 1e-3);  // world coordinates kept
   std::string js = slurp(d.file("out_areas.json"));
-  EXPECT_NE(js.find("\"name\": \"building\", \"faces\": 32, \"area_m2\": 16.0000"), std::string::npos) << js;
+  EXPECT_NE(js.find("\"name\": \"building\", \"faces\": 32, \"area_m2\": 16.0"), std::string::npos) << js;
 
   cfg.output = "ply";
   files = write_labelled_mesh(m, lab, d.file("p"), cfg, st);
@@ -162,7 +162,9 @@ TEST(MeshLabels, WritersPerClassPlyGroups) {
 }
 
 TEST(MeshLabels, ReadCloudSamplesMeshes) {
-  // read_cloud / open_reader accept meshes (sampled with the process-wide options)
+  // read_cloud / open_reader accept meshes (sampled with the process-wide
+  // options) once the mesh handlers are installed, as the binaries do.
+  enable_mesh_inputs();
   PointCloud pc = read_cloud(asset("textured_quad.obj"));
   EXPECT_NEAR(double(pc.size()), 16 * mesh_sample_defaults().density, 1);
   EXPECT_TRUE(pc.has_rgb());
@@ -212,7 +214,7 @@ TEST(MeshLabels, CliSampleThenLabel) {
   EXPECT_TRUE(fs::exists(d.file("out/strip_ground.obj")));
   EXPECT_TRUE(fs::exists(d.file("out/strip_building.obj")));
   std::string js = slurp(d.file("out/strip_areas.json"));
-  EXPECT_NE(js.find("\"name\": \"ground\", \"faces\": 48, \"area_m2\": 24.0000"), std::string::npos) << js;
+  EXPECT_NE(js.find("\"name\": \"ground\", \"faces\": 48, \"area_m2\": 24.0"), std::string::npos) << js;
   // --truth: face-area agreement with labels transferred from truth points
   r = run_binary("terraseg-mesh-label", {d.file("strip.obj"), d.file("labelled.las"), d.file("out2/strip"), "--truth",
                                          d.file("labelled.las"), "-q"});
