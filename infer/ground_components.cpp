@@ -70,6 +70,131 @@ void nearest_decision(const PointCloud& cloud, PointLabels& pl, const std::vecto
   for (size_t k = 0; k < moved.size(); ++k) pl.label[moved[k]] = decided[k];
 }
 
+// Step 0, density scaling: the capture's points per m² of occupied 5 m cells
+// (all points, so that a few stray ground points do not read as sparse
+// ground). Below reference_density the connectivity cell grows and the
+// minimum component shrinks with it.
+void density_scaled(const PointCloud& cloud, const GroundComponentsConfig& cfg, double& cs, int& min_points) {
+  cs = cfg.connect_m;
+  min_points = cfg.min_points;
+  if (cfg.reference_density <= 0) return;
+  const double dc = 5.0;
+  std::unordered_map<uint64_t, int> occupied;
+  occupied.reserve(cloud.size() / 64 + 16);
+  for (const auto& p : cloud.xyz) occupied.emplace(cell_key(int(std::floor(p.x() / dc)), int(std::floor(p.y() / dc)), 0), 1);
+  const double density = double(cloud.size()) / (double(occupied.size()) * dc * dc);
+  if (density < cfg.reference_density) {
+    const double f = density / cfg.reference_density;
+    cs = cfg.connect_m / std::sqrt(f);
+    min_points = std::max(1, int(std::lround(cfg.min_points * f)));
+  }
+}
+
+// Step 1: connected components of the cs-metre cells holding ground points
+// (26-neighbour cells connect); the ground points of components with fewer
+// than min_points points leave the ground class (keep[k] = 0, moved).
+void small_components(const PointCloud& cloud, const std::vector<size_t>& ground, double cs, int min_points,
+                      std::vector<uint8_t>& keep, std::vector<size_t>& moved, PostprocessReport& rep) {
+  std::unordered_map<uint64_t, int> cell_of;
+  cell_of.reserve(ground.size() / 4 + 16);
+  std::vector<std::array<int, 3>> cells;
+  std::vector<int> point_cell(ground.size());
+  for (size_t k = 0; k < ground.size(); ++k) {
+    const auto& p = cloud.xyz[ground[k]];
+    const int cx = int(std::floor(p.x() / cs)), cy = int(std::floor(p.y() / cs)), cz = int(std::floor(p.z() / cs));
+    auto [it, inserted] = cell_of.emplace(cell_key(cx, cy, cz), int(cells.size()));
+    if (inserted) cells.push_back({cx, cy, cz});
+    point_cell[k] = it->second;
+  }
+  UnionFind uf(cells.size());
+  for (size_t c = 0; c < cells.size(); ++c)
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          if (!dx && !dy && !dz) continue;
+          auto it = cell_of.find(cell_key(cells[c][0] + dx, cells[c][1] + dy, cells[c][2] + dz));
+          if (it != cell_of.end()) uf.unite(int(c), it->second);
+        }
+  std::vector<int> comp_size(cells.size(), 0);
+  for (size_t k = 0; k < ground.size(); ++k) ++comp_size[uf.find(point_cell[k])];
+  for (size_t k = 0; k < ground.size(); ++k)
+    if (comp_size[uf.find(point_cell[k])] < min_points) {
+      keep[k] = 0;
+      moved.push_back(ground[k]);
+      ++rep.ground_small;
+    }
+}
+
+// The dtm_cell raster over the kept ground points' xy bounds.
+struct GroundRaster {
+  float minx, miny;
+  double c;
+  int gx = 0, gy = 0;
+  size_t cell(const Eigen::Vector3f& p) const {
+    const int ix = std::clamp(int((p.x() - minx) / c), 0, gx - 1);
+    const int iy = std::clamp(int((p.y() - miny) / c), 0, gy - 1);
+    return size_t(iy) * gx + ix;
+  }
+};
+
+// Per cell a low-but-robust ground height: the cell's `cell_quantile` of its
+// kept ground z (the minimum would follow low noise points); +inf elsewhere.
+std::vector<float> low_ground(const PointCloud& cloud, const std::vector<size_t>& ground,
+                              const std::vector<uint8_t>& keep, const GroundRaster& g, double cell_quantile) {
+  std::vector<float> low(size_t(g.gx) * g.gy, std::numeric_limits<float>::infinity());
+  std::vector<std::pair<uint32_t, float>> cz;
+  cz.reserve(ground.size());
+  for (size_t k = 0; k < ground.size(); ++k)
+    if (keep[k]) cz.push_back({uint32_t(g.cell(cloud.xyz[ground[k]])), cloud.xyz[ground[k]].z()});
+  std::sort(cz.begin(), cz.end());
+  for (size_t a = 0; a < cz.size();) {
+    size_t b = a;
+    while (b < cz.size() && cz[b].first == cz[a].first) ++b;
+    const size_t q = a + size_t(std::floor(cell_quantile * double(b - a - 1)));
+    low[cz[a].first] = cz[q].second;
+    a = b;
+  }
+  return low;
+}
+
+// Step 2, floating ground: kept ground points more than max_height above the
+// opened low-ground surface (opening over the cells holding ground only)
+// leave the ground class, unless the model is confident (p_ground >=
+// floating_p_max).
+void floating_ground(const PointCloud& cloud, const PointLabels& pl, const std::vector<size_t>& ground,
+                     const GroundComponentsConfig& cfg, std::vector<uint8_t>& keep, std::vector<size_t>& moved,
+                     PostprocessReport& rep) {
+  float minx = std::numeric_limits<float>::max(), miny = minx, maxx = -minx, maxy = -minx;
+  for (size_t k = 0; k < ground.size(); ++k) {
+    if (!keep[k]) continue;
+    const auto& p = cloud.xyz[ground[k]];
+    minx = std::min(minx, p.x());
+    miny = std::min(miny, p.y());
+    maxx = std::max(maxx, p.x());
+    maxy = std::max(maxy, p.y());
+  }
+  if (!(minx <= maxx)) return;
+  GroundRaster g{minx, miny, cfg.dtm_cell};
+  g.gx = int((maxx - minx) / g.c) + 1;
+  g.gy = int((maxy - miny) / g.c) + 1;
+  const float inf = std::numeric_limits<float>::infinity();
+  std::vector<float> opened = low_ground(cloud, ground, keep, g, cfg.cell_quantile);
+  const int r = std::max(0, int(std::round(cfg.dtm_open / g.c / 2)));
+  raster::opening(opened, g.gx, g.gy, r, &inf);
+  for (size_t k = 0; k < ground.size(); ++k) {
+    if (!keep[k]) continue;
+    const auto& p = cloud.xyz[ground[k]];
+    const float s = opened[g.cell(p)];
+    const bool unsure =
+        pl.p_ground.empty() || cfg.floating_p_max >= 1.0 || pl.p_ground[ground[k]] < cfg.floating_p_max;
+    if (std::isfinite(s) && p.z() - s > cfg.max_height && unsure) {
+      keep[k] = 0;
+      moved.push_back(ground[k]);
+      ++rep.ground_floating;
+    }
+  }
+}
+
 }  // namespace
 
 void ground_components(const PointCloud& cloud, PointLabels& pl, const GroundComponentsConfig& cfg,
@@ -82,110 +207,14 @@ void ground_components(const PointCloud& cloud, PointLabels& pl, const GroundCom
     if (pl.label[i] == kGround) ground.push_back(i);
   std::vector<size_t> moved;
   if (!ground.empty()) {
-    // 0. Density scaling: the capture's points per m² of occupied 5 m cells
-    //    (all points, so that a few stray ground points do not read as sparse ground).
-    double cs = cfg.connect_m;
-    int min_points = cfg.min_points;
-    if (cfg.reference_density > 0) {
-      const double dc = 5.0;
-      std::unordered_map<uint64_t, int> occupied;
-      occupied.reserve(n / 64 + 16);
-      for (const auto& p : cloud.xyz)
-        occupied.emplace(cell_key(int(std::floor(p.x() / dc)), int(std::floor(p.y() / dc)), 0), 1);
-      const double density = double(n) / (double(occupied.size()) * dc * dc);
-      if (density < cfg.reference_density) {
-        const double f = density / cfg.reference_density;
-        cs = cfg.connect_m / std::sqrt(f);
-        min_points = std::max(1, int(std::lround(cfg.min_points * f)));
-      }
-    }
-    // 1. Connected components of occupied cells.
-    std::unordered_map<uint64_t, int> cell_of;
-    cell_of.reserve(ground.size() / 4 + 16);
-    std::vector<std::array<int, 3>> cells;
-    std::vector<int> point_cell(ground.size());
-    for (size_t k = 0; k < ground.size(); ++k) {
-      const auto& p = cloud.xyz[ground[k]];
-      const int cx = int(std::floor(p.x() / cs)), cy = int(std::floor(p.y() / cs)), cz = int(std::floor(p.z() / cs));
-      auto [it, inserted] = cell_of.emplace(cell_key(cx, cy, cz), int(cells.size()));
-      if (inserted) cells.push_back({cx, cy, cz});
-      point_cell[k] = it->second;
-    }
-    UnionFind uf(cells.size());
-    for (size_t c = 0; c < cells.size(); ++c)
-      for (int dz = -1; dz <= 1; ++dz)
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dx = -1; dx <= 1; ++dx) {
-            if (!dx && !dy && !dz) continue;
-            auto it = cell_of.find(cell_key(cells[c][0] + dx, cells[c][1] + dy, cells[c][2] + dz));
-            if (it != cell_of.end()) uf.unite(int(c), it->second);
-          }
-    std::vector<int> comp_size(cells.size(), 0);
-    for (size_t k = 0; k < ground.size(); ++k) ++comp_size[uf.find(point_cell[k])];
+    double cs;
+    int min_points;
+    density_scaled(cloud, cfg, cs, min_points);
     std::vector<uint8_t> keep(ground.size(), 1);
-    for (size_t k = 0; k < ground.size(); ++k)
-      if (comp_size[uf.find(point_cell[k])] < min_points) {
-        keep[k] = 0;
-        moved.push_back(ground[k]);
-        ++rep.ground_small;
-      }
-    // 2. Floating: height above the opened lowest-ground-point surface.
-    if (cfg.floating) {
-      float minx = std::numeric_limits<float>::max(), miny = minx, maxx = -minx, maxy = -minx;
-      for (size_t k = 0; k < ground.size(); ++k) {
-        if (!keep[k]) continue;
-        const auto& p = cloud.xyz[ground[k]];
-        minx = std::min(minx, p.x());
-        miny = std::min(miny, p.y());
-        maxx = std::max(maxx, p.x());
-        maxy = std::max(maxy, p.y());
-      }
-      if (minx <= maxx) {
-        const double c = cfg.dtm_cell;
-        const int gx = int((maxx - minx) / c) + 1, gy = int((maxy - miny) / c) + 1;
-        const float inf = std::numeric_limits<float>::infinity();
-        std::vector<float> low(size_t(gx) * gy, inf);
-        auto cidx = [&](const Eigen::Vector3f& p) {
-          const int ix = std::clamp(int((p.x() - minx) / c), 0, gx - 1);
-          const int iy = std::clamp(int((p.y() - miny) / c), 0, gy - 1);
-          return size_t(iy) * gx + ix;
-        };
-        // Per cell a low-but-robust ground height: the cell's `cell_quantile`
-        // of its ground z (the minimum would follow low noise points).
-        {
-          std::vector<std::pair<uint32_t, float>> cz;
-          cz.reserve(ground.size());
-          for (size_t k = 0; k < ground.size(); ++k)
-            if (keep[k]) cz.push_back({uint32_t(cidx(cloud.xyz[ground[k]])), cloud.xyz[ground[k]].z()});
-          std::sort(cz.begin(), cz.end());
-          for (size_t a = 0; a < cz.size();) {
-            size_t b = a;
-            while (b < cz.size() && cz[b].first == cz[a].first) ++b;
-            const size_t q = a + size_t(std::floor(cfg.cell_quantile * double(b - a - 1)));
-            low[cz[a].first] = cz[q].second;
-            a = b;
-          }
-        }
-        // Opening over the cells that hold ground points only.
-        const int r = std::max(0, int(std::round(cfg.dtm_open / c / 2)));
-        std::vector<float> opened = low;
-        raster::opening(opened, gx, gy, r, &inf);
-        for (size_t k = 0; k < ground.size(); ++k) {
-          if (!keep[k]) continue;
-          const auto& p = cloud.xyz[ground[k]];
-          const float s = opened[cidx(p)];
-          const bool unsure = pl.p_ground.empty() || cfg.floating_p_max >= 1.0 ||
-                              pl.p_ground[ground[k]] < cfg.floating_p_max;
-          if (std::isfinite(s) && p.z() - s > cfg.max_height && unsure) {
-            keep[k] = 0;
-            moved.push_back(ground[k]);
-            ++rep.ground_floating;
-          }
-        }
-      }
-    }
+    small_components(cloud, ground, cs, min_points, keep, moved, rep);
+    if (cfg.floating) floating_ground(cloud, pl, ground, cfg, keep, moved, rep);
   }
-  // 3. Building or tree for the points leaving the ground class.
+  // Step 3: building or tree for the points leaving the ground class.
   if (!moved.empty()) {
     if (cfg.s_decision == "nearest" || pl.p_building.empty()) {
       for (size_t i : moved) pl.label[i] = kIgnore;  // not a candidate neighbour

@@ -338,158 +338,169 @@ class PlyReader final : public PointReader {
     }
   }
 
-  void open() {
-    f_ = std::fopen(path_.c_str(), "rb");
-    if (!f_) throw Error(path_, "cannot open: " + std::string(std::strerror(errno)));
-    struct stat sb;
-    if (fstat(fileno(f_), &sb) != 0) throw Error(path_, "cannot stat");
-    if (S_ISDIR(sb.st_mode)) throw Error(path_, "is a folder, not a PLY file");
-    const uint64_t fsize = static_cast<uint64_t>(sb.st_size);
-    // Header lines.
-    std::string line;
-    auto getline = [&]() -> bool {
-      line.clear();
-      int ch;
-      while ((ch = std::fgetc(f_)) != EOF) {
-        if (ch == '\n') return true;
-        if (line.size() > 65536) throw Error(path_, "PLY header line too long");
-        line.push_back(static_cast<char>(ch));
-      }
-      if (!line.empty()) throw Error(path_, "file is truncated (PLY header ends mid-line)");
-      return false;
-    };
-    auto strip = [](std::string& s) {
-      while (!s.empty() && (s.back() == '\r' || s.back() == ' ' || s.back() == '\t')) s.pop_back();
-    };
-    if (!getline()) throw Error(path_, "file is empty or truncated (no PLY header)");
-    strip(line);
-    if (line != "ply") throw Error(path_, "not a PLY file (wrong signature, expected \"ply\")");
+  // What the header's comments and format line say besides the elements.
+  struct HeaderText {
     bool have_format = false, done = false;
     std::string version;
     bool origin_comment = false;
-    Eigen::Vector3d origin(0, 0, 0);
-    for (int lines = 0; lines < 100000 && getline(); ++lines) {
+    Eigen::Vector3d origin{0, 0, 0};
+  };
+
+  // One header line of f_ into `line` (false at the end of the file).
+  bool header_line(std::string& line) {
+    line.clear();
+    int ch;
+    while ((ch = std::fgetc(f_)) != EOF) {
+      if (ch == '\n') return true;
+      if (line.size() > 65536) throw Error(path_, "PLY header line too long");
+      line.push_back(static_cast<char>(ch));
+    }
+    if (!line.empty()) throw Error(path_, "file is truncated (PLY header ends mid-line)");
+    return false;
+  }
+
+  static void strip(std::string& s) {
+    while (!s.empty() && (s.back() == '\r' || s.back() == ' ' || s.back() == '\t')) s.pop_back();
+  }
+
+  static std::vector<std::string> words(const std::string& line) {
+    std::vector<std::string> w;
+    size_t i = 0;
+    while (i < line.size()) {
+      while (i < line.size() && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+      size_t b = i;
+      while (i < line.size() && !std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+      if (i > b) w.push_back(line.substr(b, i - b));
+    }
+    return w;
+  }
+
+  // "comment"/"obj_info": the terraseg origin and the CRS WKT.
+  void comment_line(const std::vector<std::string>& w, const std::string& line, HeaderText& h) {
+    if (w.size() == 5 && w[1] == "terraseg_origin") {
+      for (int a = 0; a < 3; ++a) h.origin[a] = std::strtod(w[2 + a].c_str(), nullptr);
+      if (h.origin.allFinite()) h.origin_comment = true;
+    }
+    if (w.size() >= 3 && w[1] == "crs") {
+      size_t at = line.find("crs");
+      hdr_.prototype.crs = las::crs_from_wkt(line.substr(at + 4));
+    }
+  }
+
+  void format_line(const std::vector<std::string>& w, HeaderText& h) {
+    if (w.size() < 3) throw Error(path_, "bad PLY format line");
+    if (w[1] == "ascii") fmt_ = ASCII;
+    else if (w[1] == "binary_little_endian") fmt_ = BLE;
+    else if (w[1] == "binary_big_endian") fmt_ = BBE;
+    else throw Error(path_, "unknown PLY format '" + w[1].substr(0, 40) + "'");
+    h.version = w[1] + " " + w[2];
+    h.have_format = true;
+  }
+
+  void element_line(const std::vector<std::string>& w) {
+    if (w.size() < 3) throw Error(path_, "bad PLY element line");
+    Element e;
+    e.name = w[1];
+    char* end = nullptr;
+    errno = 0;
+    unsigned long long c = std::strtoull(w[2].c_str(), &end, 10);
+    if (*end || errno || w[2][0] == '-') throw Error(path_, "bad element count '" + w[2].substr(0, 40) + "'");
+    e.count = c;
+    elems_.push_back(std::move(e));
+  }
+
+  void property_line(const std::vector<std::string>& w) {
+    if (elems_.empty()) throw Error(path_, "PLY property before any element");
+    Prop p;
+    if (w.size() >= 5 && w[1] == "list") {
+      p.list = true;
+      p.count_type = parse_type(w[2]);
+      p.type = parse_type(w[3]);
+      p.name = w[4];
+      if (p.count_type == T_NONE || p.type == T_NONE || p.count_type == T_F32 || p.count_type == T_F64)
+        throw Error(path_, "bad PLY list property '" + p.name.substr(0, 40) + "'");
+    } else if (w.size() >= 3) {
+      p.type = parse_type(w[1]);
+      p.name = w[2];
+      if (p.type == T_NONE) throw Error(path_, "unknown PLY property type '" + w[1].substr(0, 40) + "'");
+    } else {
+      throw Error(path_, "bad PLY property line");
+    }
+    elems_.back().props.push_back(std::move(p));
+  }
+
+  // The header from the "ply" signature to end_header; body_ is where the data starts.
+  HeaderText read_header() {
+    std::string line;
+    if (!header_line(line)) throw Error(path_, "file is empty or truncated (no PLY header)");
+    strip(line);
+    if (line != "ply") throw Error(path_, "not a PLY file (wrong signature, expected \"ply\")");
+    HeaderText h;
+    for (int lines = 0; lines < 100000 && header_line(line); ++lines) {
       strip(line);
-      std::vector<std::string> w;
-      {
-        size_t i = 0;
-        while (i < line.size()) {
-          while (i < line.size() && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
-          size_t b = i;
-          while (i < line.size() && !std::isspace(static_cast<unsigned char>(line[i]))) ++i;
-          if (i > b) w.push_back(line.substr(b, i - b));
-        }
-      }
+      const std::vector<std::string> w = words(line);
       if (w.empty()) continue;
       if (w[0] == "end_header") {
-        done = true;
+        h.done = true;
         break;
       }
-      if (w[0] == "comment" || w[0] == "obj_info") {
-        if (w.size() == 5 && w[1] == "terraseg_origin") {
-          for (int a = 0; a < 3; ++a) origin[a] = std::strtod(w[2 + a].c_str(), nullptr);
-          if (origin.allFinite()) origin_comment = true;
-        }
-        if (w.size() >= 3 && w[1] == "crs") {
-          size_t at = line.find("crs");
-          hdr_.prototype.crs = las::crs_from_wkt(line.substr(at + 4));
-        }
-        continue;
-      }
-      if (w[0] == "format") {
-        if (w.size() < 3) throw Error(path_, "bad PLY format line");
-        if (w[1] == "ascii") fmt_ = ASCII;
-        else if (w[1] == "binary_little_endian") fmt_ = BLE;
-        else if (w[1] == "binary_big_endian") fmt_ = BBE;
-        else throw Error(path_, "unknown PLY format '" + w[1].substr(0, 40) + "'");
-        version = w[1] + " " + w[2];
-        have_format = true;
-        continue;
-      }
-      if (w[0] == "element") {
-        if (w.size() < 3) throw Error(path_, "bad PLY element line");
-        Element e;
-        e.name = w[1];
-        char* end = nullptr;
-        errno = 0;
-        unsigned long long c = std::strtoull(w[2].c_str(), &end, 10);
-        if (*end || errno || w[2][0] == '-') throw Error(path_, "bad element count '" + w[2].substr(0, 40) + "'");
-        e.count = c;
-        elems_.push_back(std::move(e));
-        continue;
-      }
-      if (w[0] == "property") {
-        if (elems_.empty()) throw Error(path_, "PLY property before any element");
-        Prop p;
-        if (w.size() >= 5 && w[1] == "list") {
-          p.list = true;
-          p.count_type = parse_type(w[2]);
-          p.type = parse_type(w[3]);
-          p.name = w[4];
-          if (p.count_type == T_NONE || p.type == T_NONE || p.count_type == T_F32 || p.count_type == T_F64)
-            throw Error(path_, "bad PLY list property '" + p.name.substr(0, 40) + "'");
-        } else if (w.size() >= 3) {
-          p.type = parse_type(w[1]);
-          p.name = w[2];
-          if (p.type == T_NONE) throw Error(path_, "unknown PLY property type '" + w[1].substr(0, 40) + "'");
-        } else {
-          throw Error(path_, "bad PLY property line");
-        }
-        elems_.back().props.push_back(std::move(p));
-        continue;
-      }
-      throw Error(path_, "unexpected PLY header line '" + line.substr(0, 60) + "'");
+      if (w[0] == "comment" || w[0] == "obj_info") comment_line(w, line, h);
+      else if (w[0] == "format") format_line(w, h);
+      else if (w[0] == "element") element_line(w);
+      else if (w[0] == "property") property_line(w);
+      else throw Error(path_, "unexpected PLY header line '" + line.substr(0, 60) + "'");
     }
-    if (!done) throw Error(path_, "file is truncated (PLY header has no end_header)");
-    if (!have_format) throw Error(path_, "PLY header has no format line");
+    if (!h.done) throw Error(path_, "file is truncated (PLY header has no end_header)");
+    if (!h.have_format) throw Error(path_, "PLY header has no format line");
     body_ = static_cast<uint64_t>(ftello(f_));
+    return h;
+  }
 
-    vidx_ = elems_.size();
-    for (size_t k = 0; k < elems_.size(); ++k) {
-      if (elems_[k].name == "vertex" && vidx_ == elems_.size()) vidx_ = k;
-      if (elems_[k].name == "face") faces_ = elems_[k].count;
+  // The header's counts against the bytes that follow it.
+  void check_size(uint64_t fsize) {
+    const uint64_t avail = fsize - body_;
+    __uint128_t need = 0;
+    for (size_t k = 0; k <= vidx_; ++k) {
+      uint64_t per = fmt_ == ASCII ? 2 * elems_[k].props.size() : elems_[k].min_size();
+      need += static_cast<__uint128_t>(elems_[k].count) * per;
     }
-    if (vidx_ == elems_.size()) throw Error(path_, "PLY has no vertex element");
-    Element& ve = elems_[vidx_];
-    count_ = ve.count;
+    if (fmt_ == ASCII && need > 0) need -= 1;  // last value needs no separator
+    if (need > avail)
+      throw Error(path_, "header says " + std::to_string(count_) + " vertices, but the file holds only " +
+                             std::to_string(avail) + " bytes after the header (truncated file or wrong count)");
+  }
 
-    // Size check: the header's counts against the bytes that follow it.
-    {
-      const uint64_t avail = fsize - body_;
-      __uint128_t need = 0;
-      for (size_t k = 0; k <= vidx_; ++k) {
-        uint64_t per = fmt_ == ASCII ? 2 * elems_[k].props.size() : elems_[k].min_size();
-        need += static_cast<__uint128_t>(elems_[k].count) * per;
-      }
-      if (fmt_ == ASCII && need > 0) need -= 1;  // last value needs no separator
-      if (need > avail)
-        throw Error(path_, "header says " + std::to_string(count_) + " vertices, but the file holds only " +
-                               std::to_string(avail) + " bytes after the header (truncated file or wrong count)");
-    }
+  // The point field a vertex property fills (EXTRA: an extra dimension).
+  static Target target_of(const Prop& p) {
+    const std::string n = lower(p.name);
+    if (n == "x") return X;
+    if (n == "y") return Y;
+    if (n == "z") return Z;
+    if (n == "red" || n == "r" || n == "diffuse_red") return R;
+    if (n == "green" || n == "g" || n == "diffuse_green") return G;
+    if (n == "blue" || n == "b" || n == "diffuse_blue") return B;
+    if (n == "class" || n == "label" || n == "classification" || n == "scalar_classification") return CLS;
+    if ((n == "intensity" || n == "scalar_intensity") && kSize[p.type] <= 2 && p.type != T_I8 && p.type != T_I16)
+      return INTENS;
+    if (n == "nir") return NIR;
+    if (n == "return_number") return RET;
+    if (n == "number_of_returns") return NRET;
+    if (n == "las_flags") return FLAGS;
+    if (n == "user_data") return USER;
+    if (n == "scan_angle") return SCAN;
+    if (n == "point_source_id") return PSID;
+    if (n == "gps_time") return GPS;
+    return EXTRA;
+  }
 
-    // Property mapping.
+  // Targets of the vertex properties, extra dimensions on the prototype;
+  // returns whether x, y or z is stored as double.
+  bool map_properties(Element& ve) {
     PointCloud& proto = hdr_.prototype;
     bool xyz_double = false;
     for (auto& p : ve.props) {
-      const std::string n = lower(p.name);
       if (p.list) continue;
-      Target t = EXTRA;
-      if (n == "x") t = X;
-      else if (n == "y") t = Y;
-      else if (n == "z") t = Z;
-      else if (n == "red" || n == "r" || n == "diffuse_red") t = R;
-      else if (n == "green" || n == "g" || n == "diffuse_green") t = G;
-      else if (n == "blue" || n == "b" || n == "diffuse_blue") t = B;
-      else if (n == "class" || n == "label" || n == "classification" || n == "scalar_classification") t = CLS;
-      else if ((n == "intensity" || n == "scalar_intensity") && kSize[p.type] <= 2 && p.type != T_I8 && p.type != T_I16) t = INTENS;
-      else if (n == "nir") t = NIR;
-      else if (n == "return_number") t = RET;
-      else if (n == "number_of_returns") t = NRET;
-      else if (n == "las_flags") t = FLAGS;
-      else if (n == "user_data") t = USER;
-      else if (n == "scan_angle") t = SCAN;
-      else if (n == "point_source_id") t = PSID;
-      else if (n == "gps_time") t = GPS;
+      Target t = target_of(p);
       if (t != EXTRA && has_[t]) t = EXTRA;  // duplicate name: keep as an extra dim
       if (t == X || t == Y || t == Z) xyz_double = xyz_double || p.type == T_F64;
       if (t == EXTRA) {
@@ -507,43 +518,67 @@ class PlyReader final : public PointReader {
       if (t != EXTRA && t != SKIP) has_[t] = true;
     }
     if (!has_[X] || !has_[Y] || !has_[Z]) throw Error(path_, "PLY vertex element has no x/y/z properties");
+    return xyz_double;
+  }
 
-    if (origin_comment) {
-      proto.origin = origin;
-    } else if (xyz_double && count_ > 0) {
-      // Double x/y/z: one pass for the bounds. Values that are all exactly
-      // floats (a float cloud written as double) keep origin 0 so they read
-      // back bit for bit; otherwise the origin is the rounded bounds centre.
-      seek_vertices();
-      std::vector<double> v(ve.props.size());
-      Eigen::Vector3d mn = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), mx = -mn;
-      bool float_exact = true;
-      for (uint64_t r = 0; r < count_; ++r) {
-        if (!record(ve, v.data())) throw Error(path_, "file is truncated: vertex " + std::to_string(r) + " of " + std::to_string(count_) + " is missing");
-        for (size_t k = 0; k < ve.props.size(); ++k) {
-          const Target t = ve.props[k].target;
-          int a = t == X ? 0 : t == Y ? 1 : t == Z ? 2 : -1;
-          if (a < 0) continue;
-          if (!std::isfinite(v[k])) throw Error(path_, "vertex " + std::to_string(r) + " has a NaN or infinite coordinate");
-          mn[a] = std::min(mn[a], v[k]);
-          mx[a] = std::max(mx[a], v[k]);
-          if (float_exact && static_cast<double>(static_cast<float>(v[k])) != v[k]) float_exact = false;
-        }
+  // Double x/y/z: one pass for the bounds. Values that are all exactly floats
+  // (a float cloud written as double) keep origin 0 so they read back bit for
+  // bit; otherwise the origin is the rounded bounds centre.
+  void double_bounds(const Element& ve) {
+    PointCloud& proto = hdr_.prototype;
+    seek_vertices();
+    std::vector<double> v(ve.props.size());
+    Eigen::Vector3d mn = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), mx = -mn;
+    bool float_exact = true;
+    for (uint64_t r = 0; r < count_; ++r) {
+      if (!record(ve, v.data()))
+        throw Error(path_, "file is truncated: vertex " + std::to_string(r) + " of " + std::to_string(count_) +
+                               " is missing");
+      for (size_t k = 0; k < ve.props.size(); ++k) {
+        const Target t = ve.props[k].target;
+        int a = t == X ? 0 : t == Y ? 1 : t == Z ? 2 : -1;
+        if (a < 0) continue;
+        if (!std::isfinite(v[k])) throw Error(path_, "vertex " + std::to_string(r) + " has a NaN or infinite coordinate");
+        mn[a] = std::min(mn[a], v[k]);
+        mx[a] = std::max(mx[a], v[k]);
+        if (float_exact && static_cast<double>(static_cast<float>(v[k])) != v[k]) float_exact = false;
       }
-      if (!float_exact)
-        for (int a = 0; a < 3; ++a) proto.origin[a] = std::round(0.5 * (mn[a] + mx[a]));
-      hdr_.min = mn;
-      hdr_.max = mx;
-      hdr_.bounds_valid = true;
     }
+    if (!float_exact)
+      for (int a = 0; a < 3; ++a) proto.origin[a] = std::round(0.5 * (mn[a] + mx[a]));
+    hdr_.min = mn;
+    hdr_.max = mx;
+    hdr_.bounds_valid = true;
+  }
+
+  void open() {
+    f_ = std::fopen(path_.c_str(), "rb");
+    if (!f_) throw Error(path_, "cannot open: " + std::string(std::strerror(errno)));
+    struct stat sb;
+    if (fstat(fileno(f_), &sb) != 0) throw Error(path_, "cannot stat");
+    if (S_ISDIR(sb.st_mode)) throw Error(path_, "is a folder, not a PLY file");
+    const HeaderText h = read_header();
+    vidx_ = elems_.size();
+    for (size_t k = 0; k < elems_.size(); ++k) {
+      if (elems_[k].name == "vertex" && vidx_ == elems_.size()) vidx_ = k;
+      if (elems_[k].name == "face") faces_ = elems_[k].count;
+    }
+    if (vidx_ == elems_.size()) throw Error(path_, "PLY has no vertex element");
+    Element& ve = elems_[vidx_];
+    count_ = ve.count;
+    check_size(static_cast<uint64_t>(sb.st_size));
+    const bool xyz_double = map_properties(ve);
+    PointCloud& proto = hdr_.prototype;
+    if (h.origin_comment) proto.origin = h.origin;
+    else if (xyz_double && count_ > 0) double_bounds(ve);
     proto.las.valid = false;
-    sub_ = origin_comment ? Eigen::Vector3d::Zero() : proto.origin;
+    sub_ = h.origin_comment ? Eigen::Vector3d::Zero() : proto.origin;
     seek_vertices();
 
     hdr_.crs = proto.crs;
     hdr_.format = FileFormat::ply;
     hdr_.point_count = count_;
-    hdr_.version = version;
+    hdr_.version = h.version;
     hdr_.point_format = -1;
     hdr_.has_rgb = has_[R] || has_[G] || has_[B];
     hdr_.has_nir = has_[NIR];
