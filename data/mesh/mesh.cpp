@@ -386,16 +386,17 @@ bool shift_obj_vertices(const std::string& text, std::string& out, Eigen::Vector
   return true;
 }
 
-Mesh read_assimp(const std::string& path, MeshFormat fmt, const MeshReadOptions& opt) {
-  if (!fs::exists(path)) throw Error(path, "file not found");
-  Assimp::Importer imp;
+// The origin the vertices are local to: an OBJ's vertices are shifted to
+// their rounded centre (served to assimp through ShiftedObjIO); a PLY written
+// by terraseg names its origin in "comment terraseg_origin X Y Z".
+Eigen::Vector3d assimp_origin(const std::string& path, MeshFormat fmt, Assimp::Importer& imp) {
   Eigen::Vector3d origin(0, 0, 0);
   if (fmt == MeshFormat::obj) {
     auto bytes = read_bytes(path, "mesh file");
     std::string text(bytes.begin(), bytes.end()), shifted;
     if (shift_obj_vertices(text, shifted, origin)) imp.SetIOHandler(new ShiftedObjIO(path, std::move(shifted)));
   }
-  if (fmt == MeshFormat::ply) {  // "comment terraseg_origin X Y Z": vertices are local to it
+  if (fmt == MeshFormat::ply) {
     std::ifstream in(path, std::ios::binary);
     std::string line;
     for (int i = 0; i < 200 && std::getline(in, line); ++i) {
@@ -406,43 +407,47 @@ Mesh read_assimp(const std::string& path, MeshFormat fmt, const MeshReadOptions&
       if (ls >> c >> key >> x >> y >> z && c == "comment" && key == "terraseg_origin") origin = Eigen::Vector3d(x, y, z);
     }
   }
-  const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
-                         aiProcess_SortByPType;
-  imp.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const aiScene* sc = imp.ReadFile(path, flags);
-  if (!sc) {
-    std::string e = imp.GetErrorString();
-    while (!e.empty() && (e.back() == '\n' || e.back() == '\r')) e.pop_back();
-    throw Error(path, "cannot read mesh: " + e);
-  }
-  Mesh m;
-  m.origin = origin;
-  const fs::path dir = fs::path(path).parent_path();
-  // textures
-  std::map<std::string, int> tex_index;
-  auto texture_for = [&](const std::string& ref, const std::string& mat_name) -> int {
-    auto it = tex_index.find(ref);
-    if (it != tex_index.end()) return it->second;
+  return origin;
+}
+
+// The textures of an assimp scene, loaded once per reference into m.textures.
+struct AssimpTextures {
+  const aiScene* sc;
+  const std::string& path;
+  fs::path dir;
+  const MeshReadOptions& opt;
+  Mesh& m;
+  std::map<std::string, int> index;
+
+  // An embedded texture ("*k"): compressed (decoded) or raw texels.
+  Texture embedded(const std::string& ref) const {
+    int k = std::atoi(ref.c_str() + 1);
+    if (k < 0 || unsigned(k) >= sc->mNumTextures) throw Error(path, "bad embedded texture reference " + ref);
+    const aiTexture* at = sc->mTextures[k];
+    if (at->mHeight == 0) return decode_texture(reinterpret_cast<const uint8_t*>(at->pcData), at->mWidth, path + "#" + ref);
     Texture t;
-    if (!ref.empty() && ref[0] == '*') {  // embedded
-      int k = std::atoi(ref.c_str() + 1);
-      if (k < 0 || unsigned(k) >= sc->mNumTextures) throw Error(path, "bad embedded texture reference " + ref);
-      const aiTexture* at = sc->mTextures[k];
-      if (at->mHeight == 0) {
-        t = decode_texture(reinterpret_cast<const uint8_t*>(at->pcData), at->mWidth, path + "#" + ref);
-      } else {
-        t.name = path + "#" + ref;
-        t.width = int(at->mWidth);
-        t.height = int(at->mHeight);
-        t.rgba.resize(size_t(t.width) * t.height * 4);
-        for (size_t i = 0; i < size_t(t.width) * t.height; ++i) {
-          const aiTexel& x = at->pcData[i];
-          t.rgba[i * 4] = x.r;
-          t.rgba[i * 4 + 1] = x.g;
-          t.rgba[i * 4 + 2] = x.b;
-          t.rgba[i * 4 + 3] = x.a;
-        }
-      }
+    t.name = path + "#" + ref;
+    t.width = int(at->mWidth);
+    t.height = int(at->mHeight);
+    t.rgba.resize(size_t(t.width) * t.height * 4);
+    for (size_t i = 0; i < size_t(t.width) * t.height; ++i) {
+      const aiTexel& x = at->pcData[i];
+      t.rgba[i * 4] = x.r;
+      t.rgba[i * 4 + 1] = x.g;
+      t.rgba[i * 4 + 2] = x.b;
+      t.rgba[i * 4 + 3] = x.a;
+    }
+    return t;
+  }
+
+  // Index in m.textures of the texture `ref` of material mat_name; -1 when
+  // the file is missing (a warning, or an error with require_textures).
+  int get(const std::string& ref, const std::string& mat_name) {
+    auto it = index.find(ref);
+    if (it != index.end()) return it->second;
+    Texture t;
+    if (!ref.empty() && ref[0] == '*') {
+      t = embedded(ref);
     } else {
       std::string r = ref;
       std::replace(r.begin(), r.end(), '\\', '/');
@@ -452,15 +457,20 @@ Mesh read_assimp(const std::string& path, MeshFormat fmt, const MeshReadOptions&
           throw Error(path, "texture '" + ref + "' of material '" + mat_name + "' not found (looked for " +
                                 p.string() + ")");
         log::warn(path + ": texture '" + ref + "' not found; material '" + mat_name + "' uses its base colour");
-        tex_index[ref] = -1;
+        index[ref] = -1;
         return -1;
       }
       t = load_texture_file(p.string());
     }
     m.textures.push_back(std::move(t));
-    tex_index[ref] = int(m.textures.size()) - 1;
-    return tex_index[ref];
-  };
+    index[ref] = int(m.textures.size()) - 1;
+    return index[ref];
+  }
+};
+
+// The scene's materials into m.materials; returns, per material, whether it
+// is assimp's stand-in for files without one (it carries no colour of the file).
+std::vector<bool> assimp_materials(const aiScene* sc, AssimpTextures& tex, Mesh& m) {
   std::vector<bool> default_material(sc->mNumMaterials, false);
   for (unsigned i = 0; i < sc->mNumMaterials; ++i) {
     const aiMaterial* am = sc->mMaterials[i];
@@ -475,14 +485,19 @@ Mesh read_assimp(const std::string& path, MeshFormat fmt, const MeshReadOptions&
     aiString tp;
     if (am->GetTextureCount(aiTextureType_DIFFUSE) > 0 && am->GetTexture(aiTextureType_DIFFUSE, 0, &tp) == AI_SUCCESS &&
         tp.length > 0) {
-      mat.texture = texture_for(tp.C_Str(), mat.name);
+      mat.texture = tex.get(tp.C_Str(), mat.name);
       // OBJ/MTL: the texture is the colour (Kd is the untextured fallback).
       if (mat.texture >= 0) mat.base_color = Eigen::Vector4f(1, 1, 1, mat.base_color[3]);
     }
-    // assimp's stand-in material for files without one carries no colour of the file
     if (mat.name == AI_DEFAULT_MATERIAL_NAME && mat.texture < 0) default_material[i] = true;
     m.materials.push_back(mat);
   }
+  return default_material;
+}
+
+// Vertices (with colours and UVs when any mesh of the scene has them) and
+// triangles of every mesh of the scene, appended to m.
+void assimp_geometry(const aiScene* sc, const std::vector<bool>& default_material, Mesh& m) {
   bool any_color = false, any_uv = false;
   for (unsigned k = 0; k < sc->mNumMeshes; ++k) {
     any_color |= sc->mMeshes[k]->HasVertexColors(0);
@@ -519,6 +534,26 @@ Mesh read_assimp(const std::string& path, MeshFormat fmt, const MeshReadOptions&
       m.face_material.push_back(mi < m.materials.size() && !default_material[mi] ? int32_t(mi) : -1);
     }
   }
+}
+
+Mesh read_assimp(const std::string& path, MeshFormat fmt, const MeshReadOptions& opt) {
+  if (!fs::exists(path)) throw Error(path, "file not found");
+  Assimp::Importer imp;
+  const Eigen::Vector3d origin = assimp_origin(path, fmt, imp);
+  const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
+                         aiProcess_SortByPType;
+  imp.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  const aiScene* sc = imp.ReadFile(path, flags);
+  if (!sc) {
+    std::string e = imp.GetErrorString();
+    while (!e.empty() && (e.back() == '\n' || e.back() == '\r')) e.pop_back();
+    throw Error(path, "cannot read mesh: " + e);
+  }
+  Mesh m;
+  m.origin = origin;
+  AssimpTextures tex{sc, path, fs::path(path).parent_path(), opt, m, {}};
+  const std::vector<bool> default_material = assimp_materials(sc, tex, m);
+  assimp_geometry(sc, default_material, m);
   // A PLY or untextured OBJ has assimp's default material only: keep it, it is harmless.
   if (m.faces.empty()) throw Error(path, "mesh has no triangles");
   m.validate(path);
