@@ -1,5 +1,7 @@
 #include "model/checkpoint.hpp"
 
+#include "terraseg_git_revision.hpp"
+
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
@@ -187,17 +189,7 @@ std::string digest_files(const std::vector<std::string>& paths) {
   return std::string("fnv1a64:") + out;
 }
 
-std::string git_revision() {
-  FILE* p = ::popen("git rev-parse HEAD 2>/dev/null", "r");
-  if (!p) return "unknown";
-  std::array<char, 128> buf{};
-  std::string s;
-  while (std::fgets(buf.data(), static_cast<int>(buf.size()), p)) s += buf.data();
-  int rc = ::pclose(p);
-  while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
-  if (rc != 0 || s.size() < 7) return "unknown";
-  return s;
-}
+std::string git_revision() { return TERRASEG_GIT_REVISION; }
 
 std::string utc_now_iso() {
   std::time_t t = std::time(nullptr);

@@ -48,7 +48,8 @@ void write_folder_atomically(const std::string& dir, const std::function<void(co
 
 // Digest of files (FNV-1a 64 over bytes, hex), "fnv1a64:<hex>".
 std::string digest_files(const std::vector<std::string>& paths);
-// `git rev-parse HEAD` in the current folder, or "unknown".
+// `git rev-parse HEAD` of the source tree this binary was built from (at
+// build time), or "unknown" when it was not a git checkout.
 std::string git_revision();
 std::string utc_now_iso();
 

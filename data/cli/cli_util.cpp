@@ -38,6 +38,12 @@ void add_common(CLI::App& app, CommonOptions& o) {
 }
 
 int parse(CLI::App& app, int argc, char** argv) {
+  // --help-config lists the options and exits, like --help: nothing else is required then.
+  for (int i = 1; i < argc; ++i)
+    if (std::string(argv[i]) == "--help-config") {
+      for (CLI::Option* o : app.get_options()) o->required(false);
+      break;
+    }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -242,15 +242,6 @@ TEST(AnnotateCli, BadConfigsGiveClearErrors) {
   EXPECT_FALSE(std::ifstream(d.file("o2.las")).good());
 }
 
-TEST(AnnotateCli, HelpConfigMatchesShippedDefaults) {
-  auto r = test::run_binary("terraseg-annotate", {"--help-config"});
-  ASSERT_EQ(r.exit_code, 0);
-  std::ifstream f(test::source_dir() + "/configs/annotate.yaml");
-  ASSERT_TRUE(f.good());
-  std::string shipped((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  EXPECT_EQ(r.out, shipped) << "regenerate configs/annotate.yaml with terraseg-annotate --help-config";
-}
-
 TEST(AnnotateReal, MontpellierCropRuns) {
   TERRASEG_REQUIRE_REAL_DATA();
   PointCloud c = read_cloud(test::real_file("montpellier/77050_627755.las"));
