@@ -40,6 +40,8 @@ double thread_cpu() {
 struct TempFolder {
   std::string path;
   explicit TempFolder(const std::string& parent) {
+    if (!parent.empty() && !fs::is_directory(parent))
+      throw Error(parent, "folder does not exist (the temporary tile folder goes there: the output's folder, or temp_dir)");
     std::string tmpl = (fs::path(parent.empty() ? "." : parent) / ".terraseg-infer-XXXXXX").string();
     std::vector<char> b(tmpl.begin(), tmpl.end());
     b.push_back('\0');

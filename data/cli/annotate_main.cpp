@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include "data/core/output_paths.hpp"
 #include "data/label/annotate.hpp"
 #include "data/cli/cli_util.hpp"
 #include "data/io/io.hpp"
@@ -33,6 +34,7 @@ int main(int argc, char** argv) {
   return cli::run("terraseg-annotate", [&]() {
     AnnotateConfig cfg;
     if (!cli::load_config(common, cfg)) return 0;
+    check_outputs({in}, {out});
     if (in.empty() || out.empty()) throw Error("terraseg-annotate", "--input and --output are required");
     if (from_cls) cfg.ground.source = "classification";
     auto t0 = std::chrono::steady_clock::now();

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "data/core/output_paths.hpp"
 #include "data/core/atomic_file.hpp"
 #include "data/cli/cli_util.hpp"
 #include "data/geom/crop.hpp"
@@ -40,6 +41,7 @@ int main(int argc, char** argv) {
   return cli::run("terraseg-crop", [&]() {
     CropConfig cfg;
     if (!cli::load_config(common, cfg)) return 0;
+    check_outputs({in, polygon}, {out, report});
     if (in.empty() || out.empty()) throw Error("terraseg-crop", "--input and --output are required");
     if (!bbox.empty()) {
       BBox2 b = parse_bbox(bbox, "--bbox");

@@ -12,6 +12,7 @@
 #include <iostream>
 #include <map>
 
+#include "data/core/output_paths.hpp"
 #include "data/core/atomic_file.hpp"
 #include "data/core/classes.hpp"
 #include "data/label/ground_filter.hpp"
@@ -54,6 +55,10 @@ int main(int argc, char** argv) {
   if (rc >= 0) return rc;
   return cli::run("terraseg-eval", [&]() {
     log::set_quiet(quiet);
+    std::vector<std::string> inputs = truth_paths;
+    inputs.insert(inputs.end(), pred_paths.begin(), pred_paths.end());
+    inputs.push_back(classes_path);
+    check_outputs(inputs, {json_path});
     if (truth_paths.size() != pred_paths.size())
       throw Error("terraseg-eval", std::to_string(truth_paths.size()) + " --truth but " +
                                        std::to_string(pred_paths.size()) + " --pred files (they pair by order)");

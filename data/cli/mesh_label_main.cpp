@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 
+#include "data/core/output_paths.hpp"
 #include "data/cli/cli_util.hpp"
 #include "data/io/io.hpp"
 #include "data/mesh/mesh.hpp"
@@ -33,6 +34,7 @@ int main(int argc, char** argv) {
   return cli::run("terraseg-mesh-label", [&]() -> int {
     MeshLabelConfig cfg;
     if (!cli::load_config(common, cfg)) return 0;
+    check_outputs({mesh_path, points_path, truth_path}, {prefix + ".obj", prefix + ".ply", prefix + "_areas.json"});
     if (!output.empty()) cfg.output = output;
     config::validate(cfg, "command line");
     const auto t0 = std::chrono::steady_clock::now();

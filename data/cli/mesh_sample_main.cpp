@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 
+#include "data/core/output_paths.hpp"
 #include "data/cli/cli_util.hpp"
 #include "data/io/io.hpp"
 #include "data/core/log.hpp"
@@ -34,6 +35,7 @@ int main(int argc, char** argv) {
     if (density > 0) cfg.density = density;
     if (!method.empty()) cfg.method = method;
     if (!cli::load_config(common, cfg)) return 0;
+    check_outputs({in}, {out});
     if (density > 0) cfg.density = density;  // the flag wins over the file
     if (!method.empty()) cfg.method = method;
     config::validate(cfg, "command line");

@@ -2,6 +2,7 @@
 // Point clouds -> voxel tiles (rotation/thinning augmentation) in an HDF5 tile store.
 #include <cstdio>
 
+#include "data/core/output_paths.hpp"
 #include "data/cli/cli_util.hpp"
 #include "data/tiles/prepare.hpp"
 #include "data/mesh/mesh_sample.hpp"
@@ -23,6 +24,7 @@ int main(int argc, char** argv) {
     if (rc >= 0) return rc;
     PrepareConfig cfg;
     if (!cli::load_config(common, cfg)) return 0;
+    check_outputs(inputs, {output});
     if (output.empty()) throw Error("terraseg-prepare", "--output is required");
     if (inputs.empty()) throw Error("terraseg-prepare", "no input files given");
     PrepareStats st = prepare_tiles(inputs, output, cfg);

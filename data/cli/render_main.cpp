@@ -1,6 +1,7 @@
 // terraseg-render IN --output OUT.png [--view top|oblique] [--color class|rgb|height|error] [--truth T]
 #include <cstdio>
 
+#include "data/core/output_paths.hpp"
 #include "data/cli/cli_util.hpp"
 #include "data/synth/render.hpp"
 #include "data/mesh/mesh_sample.hpp"
@@ -28,6 +29,7 @@ int main(int argc, char** argv) {
     if (!color.empty()) common.sets.push_back("color=" + color);
     if (width > 0) common.sets.push_back("width=" + std::to_string(width));
     if (!cli::load_config(common, cfg)) return 0;
+    check_outputs({input, truth}, {output});
     if (input.empty()) throw Error("terraseg-render", "no input file given");
     if (output.empty()) throw Error("terraseg-render", "--output is required");
     RenderStats st = render_file(input, output, cfg, truth);

@@ -2,6 +2,7 @@
 // A procedural labelled city (ASPRS 2 ground, 6 building, 5 tree), streamed to disk.
 #include <cstdio>
 
+#include "data/core/output_paths.hpp"
 #include "data/cli/cli_util.hpp"
 #include "data/synth/synth.hpp"
 
@@ -33,6 +34,7 @@ int main(int argc, char** argv) {
     if (size_m >= 0) common.sets.push_back("size_m=" + std::to_string(size_m));
     if (points >= 0) common.sets.push_back("points=" + std::to_string(points));
     if (!cli::load_config(common, cfg)) return 0;
+    check_outputs({}, {output, mesh});
     if (output.empty()) throw Error("terraseg-synth", "--output is required");
     SynthStats st = synthesize_to_file(cfg, output, mesh);
     std::printf("style %s\nseed %lld\nsize_m %.1f\npoints %lld\nground %lld\nbuilding %lld\ntree %lld\n"

@@ -9,6 +9,7 @@
 #include <filesystem>
 
 #include "data/core/error.hpp"
+#include "data/core/output_paths.hpp"
 
 namespace terraseg {
 namespace {
@@ -18,9 +19,7 @@ std::atomic<unsigned> g_counter{0};
 AtomicFile::AtomicFile(std::string final_path) : final_(std::move(final_path)) {
   if (final_.empty()) throw Error("output", "empty output path");
   temp_ = final_ + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(g_counter++);
-  auto dir = std::filesystem::path(final_).parent_path();
-  if (!dir.empty() && !std::filesystem::is_directory(dir))
-    throw Error(final_, "output folder does not exist: " + dir.string());
+  require_output_folder(final_);
 }
 
 AtomicFile::~AtomicFile() {

@@ -5,6 +5,7 @@
 // writes the fused cloud, the corrected UAV cloud and a JSON report.
 #include <string>
 
+#include "data/core/output_paths.hpp"
 #include "data/cli/cli_util.hpp"
 #include "data/core/error.hpp"
 #include "data/io/io.hpp"
@@ -30,6 +31,7 @@ int main(int argc, char** argv) {
     if (rc >= 0) return rc;
     fusion::FuseConfig cfg;
     if (!cli::load_config(common, cfg)) return 0;
+    check_outputs({f.uav, f.city}, {f.output, f.uav_out, f.report, f.heatmap});
     if (f.uav.empty() || f.city.empty() || f.output.empty())
       throw Error("terraseg-fuse", "--uav, --city and --output are required (see --help)");
     auto check_out = [](const std::string& p, const char* what) {

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <fstream>
 
+#include "data/core/output_paths.hpp"
 #include "data/core/atomic_file.hpp"
 #include "data/cli/cli_util.hpp"
 #include "data/core/error.hpp"
@@ -39,6 +40,7 @@ int main(int argc, char** argv) {
   return cli::run("terraseg-fuse-mesh", [&]() -> int {
     fusion::MeshFuseConfig cfg;
     if (!cli::load_config(common, cfg)) return 0;
+    check_outputs({uav, city, uav_pts, city_pts}, {output, uav_out, report});
     auto ext_ok = [](const std::string& p, const char* what) {
       if (p.empty()) return;
       std::string e = p.size() >= 4 ? p.substr(p.size() - 4) : "";

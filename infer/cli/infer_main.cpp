@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "data/core/output_paths.hpp"
 #include "data/cli/cli_util.hpp"
 #include "data/core/error.hpp"
 #include "data/core/log.hpp"
@@ -27,6 +28,8 @@ int main(int argc, char** argv) {
     bool probs = false;
     app.add_flag("--probabilities", probs,
                  "also write prob_ground/prob_building/prob_tree extra bytes (same as --set probabilities=true)");
+    bool in_place = false;
+    app.add_flag("--in-place", in_place, "allow --output to be the --input file (replaced once the run succeeds)");
     app.add_flag("--summary", report_json, "print the run summary on stdout (timings, post-processing counts)");
     cli::CommonOptions common;
     cli::add_common(app, common);
@@ -39,6 +42,7 @@ int main(int argc, char** argv) {
       return 2;
     }
     if (!std::filesystem::exists(input)) throw Error(input, "no such file");
+    check_outputs({input}, {output}, in_place, "--in-place");
     const bool explicit_ckpt = !checkpoint.empty();
     if (!explicit_ckpt) checkpoint = default_checkpoint(argv[0]);
     if (!std::filesystem::exists(std::filesystem::path(checkpoint) / "model.yaml"))

@@ -281,6 +281,32 @@ TEST(Runner, BinaryErrorsOnMissingCheckpointWithoutOutput) {
   EXPECT_NE(r.err.find("none.las"), std::string::npos);
 }
 
+TEST(Runner, BinaryRefusesToOverwriteItsInputUnlessInPlace) {
+  test::TempDir dir;
+  write_cloud(scene(2000), dir.file("in.las"));
+  make_model(dir, 5);
+  const auto before = slurp(dir.file("in.las"));
+  std::filesystem::create_hard_link(dir.file("in.las"), dir.file("link.las"));
+  for (const std::string& out : {dir.file("in.las"), dir.path() + "/./in.las", dir.file("link.las")}) {
+    auto r = test::run_binary("terraseg-infer", {"--input", dir.file("in.las"), "--output", out, "--checkpoint",
+                                                  dir.file("ckpt5"), "--quiet"});
+    EXPECT_EQ(r.exit_code, 1) << out;
+    EXPECT_NE(r.err.find("is also an input"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("--in-place"), std::string::npos) << r.err;
+  }
+  EXPECT_EQ(slurp(dir.file("in.las")), before) << "the input was modified";
+  // A missing output folder is named.
+  auto r = test::run_binary("terraseg-infer", {"--input", dir.file("in.las"), "--output", dir.file("no/such/o.las"),
+                                                "--checkpoint", dir.file("ckpt5"), "--quiet"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("output folder does not exist: " + dir.file("no/such")), std::string::npos) << r.err;
+  // --in-place: the input is replaced by the segmented cloud, same points.
+  r = test::run_binary("terraseg-infer", {"--input", dir.file("in.las"), "--output", dir.file("in.las"),
+                                           "--checkpoint", dir.file("ckpt5"), "--quiet", "--in-place"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(read_cloud(dir.file("in.las")).size(), 2000u);
+}
+
 TEST(Writeback, LegacyFormatPatchKeepsClassFlags) {
   // LAS 1.2 point format 1: classification shares its byte with the
   // synthetic / key-point / withheld flags, which must survive.

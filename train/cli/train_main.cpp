@@ -5,6 +5,7 @@
 // RUN/best is the checkpoint to use for inference; see train/trainer.hpp.
 #include <filesystem>
 
+#include "data/core/output_paths.hpp"
 #include "data/cli/cli_util.hpp"
 #include "model/checkpoint.hpp"
 #include "train/trainer.hpp"
@@ -35,6 +36,10 @@ int main(int argc, char** argv) {
       cfg = config::load<TrainConfig>(output + "/config.yaml");
     cfg.stop_after = 0;  // an interruption limit of the first invocation does not carry over
     if (!cli::load_config(common, cfg)) return 0;
+    std::vector<std::string> inputs = data_paths;
+    inputs.insert(inputs.end(), val_paths.begin(), val_paths.end());
+    inputs.push_back(init);
+    check_outputs(inputs, {output});  // the run folder
     if (!stage.empty()) cfg.stage = stage;
     if (!freeze.empty()) cfg.freeze = freeze;
     if (data_paths.empty()) throw Error("terraseg-train", "--data is required");
