@@ -1,6 +1,6 @@
 # training epochs in total
 epochs: 60
-# tiles per minibatch
+# tiles per minibatch and process (the global minibatch is batch_size x world size)
 batch_size: 6
 # Adam learning rate
 lr: 0.002
@@ -20,7 +20,7 @@ freeze: "none"
 class_weighting: "inv_sqrt"
 # what model S sees: all voxels, or only nonground ones (truth in training, G's output at inference); its loss is always on non-ground voxels only
 split_input: "all"
-# background threads preparing minibatches (0 = none)
+# background threads reading and augmenting the next training tiles (0 = read in the training thread)
 prefetch_workers: 1
 # stop after this many epochs in this invocation (0 = never; to test --resume)
 stop_after: 0
@@ -32,6 +32,12 @@ use_rotated_tiles: true
 height_scale: 10
 # tile features the networks never see (fed as 0, like a feature constant over the training data), e.g. [r, g, b, has_colour] for a colour-blind model trained on coloured synthetic data; names from the tile store
 blind_features: []
+# slices per minibatch and rank, whose gradients are summed (BatchNorm statistics and dropout per slice, as on that many ranks); must divide batch_size
+micro_batches: 1
+# how training tiles are read from the stores
+data:
+  # memory bound of the training tile loader per process, in MiB: tiles are read from the stores on demand and read ahead only within this bound (train/tile_stream.hpp)
+  max_resident_mb: 1024
 # architecture of model G (ground vs non-ground)
 ground_net:
   # network: pillar2d (2.5D: z as channels, 2D U-Net over x/y) or unet3d (dense 3D U-Net)

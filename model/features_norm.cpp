@@ -7,26 +7,34 @@
 namespace terraseg {
 
 FeatureNorm FeatureNorm::fit(const std::vector<VoxelTile>& tiles) {
+  FeatureMoments m;
+  for (const auto& t : tiles) m.add(t);
+  return m.finish();
+}
+
+void FeatureMoments::add(const VoxelTile& t) {
+  if (names.empty() && count == 0) names = t.feature_names;
+  if (sum.size() != names.size()) sum.assign(names.size(), 0.0), sq.assign(names.size(), 0.0);
+  const size_t c = names.size();
+  if (t.feature_names != names)
+    throw Error("training data", "tiles have different feature lists (tile " + std::to_string(t.tile_ix) + "," +
+                                     std::to_string(t.tile_iy) + ")");
+  if (t.features.size() != t.num_voxels() * c)
+    throw Error("training data", "tile feature array size does not match voxels x features");
+  for (size_t i = 0; i < t.num_voxels(); ++i)
+    for (size_t j = 0; j < c; ++j) {
+      double v = t.features[i * c + j];
+      sum[j] += v;
+      sq[j] += v * v;
+    }
+  count += static_cast<double>(t.num_voxels());
+}
+
+FeatureNorm FeatureMoments::finish() const {
+  if (names.empty() && count == 0) throw Error("training data", "no tiles to fit the feature normalisation on");
   FeatureNorm n;
-  if (tiles.empty()) throw Error("training data", "no tiles to fit the feature normalisation on");
-  n.names = tiles.front().feature_names;
-  const size_t c = n.names.size();
-  std::vector<double> sum(c, 0.0), sq(c, 0.0);
-  double count = 0;
-  for (const auto& t : tiles) {
-    if (t.feature_names != n.names)
-      throw Error("training data", "tiles have different feature lists (tile " + std::to_string(t.tile_ix) + "," +
-                                       std::to_string(t.tile_iy) + ")");
-    if (t.features.size() != t.num_voxels() * c)
-      throw Error("training data", "tile feature array size does not match voxels x features");
-    for (size_t i = 0; i < t.num_voxels(); ++i)
-      for (size_t j = 0; j < c; ++j) {
-        double v = t.features[i * c + j];
-        sum[j] += v;
-        sq[j] += v * v;
-      }
-    count += static_cast<double>(t.num_voxels());
-  }
+  n.names = names;
+  const size_t c = names.size();
   n.mean.resize(c);
   n.std.resize(c);
   for (size_t j = 0; j < c; ++j) {

@@ -24,4 +24,14 @@ struct FeatureNorm {
   std::vector<float> apply(const VoxelTile& tile, const std::string& where) const;
 };
 
+// Running sums behind FeatureNorm::fit, for tiles that arrive one at a time
+// (streamed stores) or in shares (one per rank: add the sums, then finish()).
+struct FeatureMoments {
+  std::vector<std::string> names;   // from the first tile added
+  std::vector<double> sum, sq;      // per feature
+  double count = 0;                 // voxels
+  void add(const VoxelTile& tile);  // Error when its feature list differs
+  FeatureNorm finish() const;       // Error when no tile was added
+};
+
 }  // namespace terraseg

@@ -21,6 +21,7 @@
 #include "model/hierarchy.hpp"
 #include "model/net.hpp"
 #include "train/plot.hpp"
+#include "train/tile_stream.hpp"
 
 namespace fs = std::filesystem;
 namespace F = torch::nn::functional;
@@ -35,46 +36,20 @@ uint64_t mix(uint64_t a, uint64_t b) {
   return z ^ (z >> 31);
 }
 
-// ---- torch::data dataset over in-memory tiles (loaded from HDF5)
-struct TileExample {
-  std::shared_ptr<const VoxelTile> tile;
-};
-
-class TileDataset : public torch::data::datasets::Dataset<TileDataset, TileExample> {
- public:
-  TileDataset(std::shared_ptr<const std::vector<VoxelTile>> tiles, std::vector<size_t> order, AugmentConfig aug,
-              uint64_t seed, int epoch)
-      : tiles_(std::move(tiles)), order_(std::move(order)), aug_(aug), seed_(seed), epoch_(epoch) {}
-  TileExample get(size_t index) override {
-    const size_t t = order_.at(index);
-    uint64_t s = mix(mix(seed_, static_cast<uint64_t>(epoch_)), t);
-    return {std::make_shared<const VoxelTile>(augment_tile((*tiles_)[t], aug_, s))};
+// Voxel counts of the two stages' classes: G ground / non-ground, S building / tree.
+void count_stage_classes(const std::vector<uint8_t>& labels, std::vector<double>& c) {
+  for (uint8_t l : labels) {
+    if (l == kGround) c[0] += 1;
+    if (l == kBuilding || l == kTree) c[1] += 1;
+    if (l == kBuilding) c[2] += 1;
+    if (l == kTree) c[3] += 1;
   }
-  torch::optional<size_t> size() const override { return order_.size(); }
+}
 
- private:
-  std::shared_ptr<const std::vector<VoxelTile>> tiles_;
-  std::vector<size_t> order_;
-  AugmentConfig aug_;
-  uint64_t seed_;
-  int epoch_;
-};
-
-std::vector<double> class_weights(const std::vector<VoxelTile>& tiles, bool ground_stage, const std::string& mode) {
-  double c[2] = {0, 0};
-  for (const auto& t : tiles)
-    for (uint8_t l : t.labels) {
-      if (ground_stage) {
-        if (l == kGround) c[0] += 1;
-        else if (l == kBuilding || l == kTree) c[1] += 1;
-      } else {
-        if (l == kBuilding) c[0] += 1;
-        else if (l == kTree) c[1] += 1;
-      }
-    }
+std::vector<double> class_weights(double c0, double c1, const std::string& mode) {
   std::vector<double> w{1.0, 1.0};
   if (mode == "none") return w;
-  const double tot = c[0] + c[1];
+  const double c[2] = {c0, c1}, tot = c0 + c1;
   for (int k = 0; k < 2; ++k) {
     double f = c[k] > 0 ? c[k] / tot : 1.0;
     w[static_cast<size_t>(k)] = mode == "inv" ? 1.0 / f : 1.0 / std::sqrt(f);
@@ -186,6 +161,19 @@ void write_curves(const std::string& path, const std::vector<EpochRecord>& h) {
   write_plot_png(path, {loss, f1});
 }
 
+void log_epoch(const EpochRecord& rec) {
+  std::ostringstream msg;
+  msg.precision(4);
+  msg << "epoch " << rec.epoch << ": loss " << rec.loss << " (G " << rec.loss_ground << ", S " << rec.loss_split
+      << ")";
+  if (rec.val_weighted_f1 >= 0) {
+    msg << ", val wF1 " << rec.val_weighted_f1 << " F1 g/b/t";
+    for (double f : rec.val_f1) msg << " " << f;
+  }
+  msg << ", " << rec.seconds << " s, " << static_cast<long long>(rec.voxels_per_s) << " voxels/s";
+  log::info(msg.str());
+}
+
 }  // namespace
 
 Metrics evaluate_voxels(const Hierarchy& h, const std::vector<VoxelTile>& val, int batch,
@@ -230,242 +218,451 @@ void load_tile_store(const std::string& path, std::vector<VoxelTile>& tiles, Vox
   if (class_map) *class_map = r.meta().class_map;
 }
 
-TrainSummary train(TrainData data, const TrainConfig& cfg, const TrainRequest& req) {
-  set_model_threads(cfg.threads);
-  if (data.train.empty()) throw Error("training data", "no training tiles");
-  if (req.output.empty()) throw Error("output", "no run folder given");
-  fs::create_directories(req.output);
-  const std::string last_dir = req.output + "/last", best_dir = req.output + "/best";
-  const bool train_g = cfg.stage != "split" && cfg.freeze != "ground";
-  const bool train_s = cfg.stage != "ground";
-  if (!train_g && !train_s) throw Error("config", "nothing to train: stage ground with freeze ground");
+namespace {
 
-  // Model: resumed, initialised from a checkpoint, or fresh.
+// Everything one training run holds between its steps.
+struct Run {
+  const TrainConfig& cfg;
+  const TrainRequest& req;
+  ProcessGroup& group;
+  std::shared_ptr<const TileSource> source;
+  std::vector<VoxelTile> val;
+  std::string last_dir, best_dir;
+  bool train_g = true, train_s = true;
+  std::unique_ptr<Hierarchy> h;
+  std::unique_ptr<torch::optim::Adam> opt;
+  std::vector<torch::Tensor> g_params, s_params;
+  torch::Tensor wg, ws;        // class weights of the two losses
+  std::vector<size_t> pool;    // usable training tiles (source indices)
   TrainSummary sum;
   int start_epoch = 0;
-  std::unique_ptr<Hierarchy> h;
-  YAML::Node state;
-  if (req.resume) {
-    if (!fs::is_regular_file(last_dir + "/trainer_state.yaml"))
-      throw Error(req.output, "nothing to resume (no last/trainer_state.yaml)");
-    h = std::make_unique<Hierarchy>(Hierarchy::load(last_dir));
-    state = YAML::LoadFile(last_dir + "/trainer_state.yaml");
-    start_epoch = state["epoch"].as<int>();
-    sum.best_epoch = state["best_epoch"].as<int>();
-    sum.best_score = state["best_score"].as<double>();
-    for (const auto& n : state["history"]) sum.history.push_back(record_from_yaml(n));
-    log::info("resuming " + req.output + " after epoch " + std::to_string(start_epoch));
-  } else if (!req.init.empty()) {
-    h = std::make_unique<Hierarchy>(Hierarchy::load(req.init));
-    log::info("initialised from " + req.init);
-  } else {
-    CheckpointMeta meta;
-    meta.ground_net = cfg.ground_net;
-    meta.split_net = cfg.split_net;
-    meta.voxel = data.voxel;
-    meta.class_map = data.class_map;
-    meta.norm = FeatureNorm::fit(data.train);
-    for (const auto& name : cfg.blind_features) {
-      auto it = std::find(meta.norm.names.begin(), meta.norm.names.end(), name);
-      if (it == meta.norm.names.end())
-        throw Error("training config", "blind_features names '" + name + "', which the tile store does not have");
-      meta.norm.std[static_cast<size_t>(it - meta.norm.names.begin())] = 0.0f;
-    }
-    meta.split_input = cfg.split_input;
-    meta.height_scale = cfg.height_scale;
-    h = std::make_unique<Hierarchy>(std::move(meta), static_cast<uint64_t>(cfg.seed));
+  std::shared_ptr<ResidentCounter> resident = std::make_shared<ResidentCounter>();
+  Run(const TrainConfig& c, const TrainRequest& r, ProcessGroup& g) : cfg(c), req(r), group(g) {}
+};
+
+// Tiles `pool` in 1 of every `world` shares (this rank's), for statistics all-reduced afterwards.
+std::vector<size_t> rank_share(size_t n, const ProcessGroup& g) {
+  std::vector<size_t> out;
+  for (size_t i = size_t(g.rank()); i < n; i += size_t(g.world_size())) out.push_back(i);
+  return out;
+}
+
+// Feature normalisation of a fresh model over all training tiles: each rank reads its share.
+FeatureNorm fit_feature_norm(Run& run) {
+  FeatureMoments m;
+  m.names = run.source->feature_names();
+  for (size_t i : rank_share(run.source->size(), run.group)) m.add(run.source->read(i));
+  m.sum.resize(m.names.size(), 0.0), m.sq.resize(m.names.size(), 0.0);
+  std::vector<double> all = m.sum;
+  all.insert(all.end(), m.sq.begin(), m.sq.end());
+  all.push_back(m.count);
+  run.group.allreduce_sum(all);
+  const size_t c = m.names.size();
+  std::copy(all.begin(), all.begin() + std::ptrdiff_t(c), m.sum.begin());
+  std::copy(all.begin() + std::ptrdiff_t(c), all.begin() + std::ptrdiff_t(2 * c), m.sq.begin());
+  m.count = all.back();
+  return m.finish();
+}
+
+void resume_model(Run& run) {
+  if (!fs::is_regular_file(run.last_dir + "/trainer_state.yaml"))
+    throw Error(run.req.output, "nothing to resume (no last/trainer_state.yaml)");
+  run.h = std::make_unique<Hierarchy>(Hierarchy::load(run.last_dir));
+  YAML::Node state = YAML::LoadFile(run.last_dir + "/trainer_state.yaml");
+  run.start_epoch = state["epoch"].as<int>();
+  run.sum.best_epoch = state["best_epoch"].as<int>();
+  run.sum.best_score = state["best_score"].as<double>();
+  for (const auto& n : state["history"]) run.sum.history.push_back(record_from_yaml(n));
+  log::info("resuming " + run.req.output + " after epoch " + std::to_string(run.start_epoch));
+}
+
+void create_model(Run& run, const TrainData& data) {
+  const TrainConfig& cfg = run.cfg;
+  CheckpointMeta meta;
+  meta.ground_net = cfg.ground_net;
+  meta.split_net = cfg.split_net;
+  meta.voxel = data.voxel;
+  meta.class_map = data.class_map;
+  meta.norm = fit_feature_norm(run);
+  for (const auto& name : cfg.blind_features) {
+    auto it = std::find(meta.norm.names.begin(), meta.norm.names.end(), name);
+    if (it == meta.norm.names.end())
+      throw Error("training config", "blind_features names '" + name + "', which the tile store does not have");
+    meta.norm.std[static_cast<size_t>(it - meta.norm.names.begin())] = 0.0f;
   }
-  CheckpointMeta& meta = h->meta();
+  meta.split_input = cfg.split_input;
+  meta.height_scale = cfg.height_scale;
+  run.h = std::make_unique<Hierarchy>(std::move(meta), static_cast<uint64_t>(cfg.seed));
+}
+
+// Model: resumed, initialised from a checkpoint, or fresh; then stamped with this run's provenance.
+void open_model(Run& run, const TrainData& data) {
+  if (run.req.resume) {
+    resume_model(run);
+  } else if (!run.req.init.empty()) {
+    run.h = std::make_unique<Hierarchy>(Hierarchy::load(run.req.init));
+    log::info("initialised from " + run.req.init);
+  } else {
+    create_model(run, data);
+  }
+  CheckpointMeta& meta = run.h->meta();
   if (std::abs(meta.voxel.voxel_size - data.voxel.voxel_size) > 1e-9)
-    throw Error(req.init.empty() ? req.output : req.init,
+    throw Error(run.req.init.empty() ? run.req.output : run.req.init,
                 "checkpoint voxel size differs from the training data's (" + std::to_string(data.voxel.voxel_size) + ")");
-  meta.norm.columns_in(data.train.front(), "training data");  // every model feature present
+  VoxelTile probe;
+  probe.feature_names = run.source->feature_names();
+  meta.norm.columns_in(probe, "training data");  // every model feature present
   meta.data_digest = data.digest;
   meta.git_revision = git_revision();
-  meta.command = req.command;
-  std::vector<std::string> stages;
-  for (const auto& s : meta.stages_trained) stages.push_back(s);
-  if (train_g && std::find(stages.begin(), stages.end(), "ground") == stages.end()) stages.push_back("ground");
-  if (train_s && std::find(stages.begin(), stages.end(), "split") == stages.end()) stages.push_back("split");
+  meta.command = run.req.command;
+  std::vector<std::string> stages = meta.stages_trained;
+  if (run.train_g && std::find(stages.begin(), stages.end(), "ground") == stages.end()) stages.push_back("ground");
+  if (run.train_s && std::find(stages.begin(), stages.end(), "split") == stages.end()) stages.push_back("split");
   meta.stages_trained = stages;
+}
 
-  auto& G = h->impl()->ground;
-  auto& S = h->impl()->split;
-  std::vector<torch::Tensor> params;
+// Which parameters train, Adam over them, and every rank starting from rank 0's weights.
+void setup_optimizer(Run& run) {
+  auto& G = run.h->impl()->ground;
+  auto& S = run.h->impl()->split;
   for (auto& p : G->parameters()) {
-    p.set_requires_grad(train_g);
-    if (train_g) params.push_back(p);
+    p.set_requires_grad(run.train_g);
+    if (run.train_g) run.g_params.push_back(p);
   }
   for (auto& p : S->parameters()) {
-    p.set_requires_grad(train_s);
-    if (train_s) params.push_back(p);
+    p.set_requires_grad(run.train_s);
+    if (run.train_s) run.s_params.push_back(p);
   }
-  torch::optim::Adam opt(params, torch::optim::AdamOptions(cfg.lr).weight_decay(cfg.weight_decay));
-  if (req.resume && fs::is_regular_file(last_dir + "/optimizer.pt")) torch::load(opt, last_dir + "/optimizer.pt");
+  std::vector<torch::Tensor> params = run.g_params;
+  params.insert(params.end(), run.s_params.begin(), run.s_params.end());
+  run.opt = std::make_unique<torch::optim::Adam>(
+      params, torch::optim::AdamOptions(run.cfg.lr).weight_decay(run.cfg.weight_decay));
+  if (run.req.resume && fs::is_regular_file(run.last_dir + "/optimizer.pt"))
+    torch::load(*run.opt, run.last_dir + "/optimizer.pt");
+  std::vector<torch::Tensor> state;
+  for (auto* net : {&G, &S}) {
+    for (auto& p : (*net)->parameters()) state.push_back(p);
+    for (auto& b : (*net)->buffers()) state.push_back(b);
+  }
+  torch::NoGradGuard no_grad;
+  run.group.broadcast(state);
+}
 
-  auto wg_v = class_weights(data.train, true, cfg.class_weighting);
-  auto ws_v = class_weights(data.train, false, cfg.class_weighting);
-  auto wg = torch::tensor({static_cast<float>(wg_v[0]), static_cast<float>(wg_v[1])});
-  auto ws = torch::tensor({static_cast<float>(ws_v[0]), static_cast<float>(ws_v[1])});
+// Class weights from the voxel counts of all training tiles (each rank counts its share) and the tile pool.
+void setup_class_weights_and_pool(Run& run) {
+  std::vector<double> counts(4, 0.0);
+  for (size_t i : rank_share(run.source->size(), run.group)) count_stage_classes(run.source->read_labels(i), counts);
+  run.group.allreduce_sum(counts);
+  auto wg_v = class_weights(counts[0], counts[1], run.cfg.class_weighting);
+  auto ws_v = class_weights(counts[2], counts[3], run.cfg.class_weighting);
+  run.wg = torch::tensor({static_cast<float>(wg_v[0]), static_cast<float>(wg_v[1])});
+  run.ws = torch::tensor({static_cast<float>(ws_v[0]), static_cast<float>(ws_v[1])});
   log::info("class weights: G ground/non-ground " + std::to_string(wg_v[0]) + "/" + std::to_string(wg_v[1]) +
             ", S building/tree " + std::to_string(ws_v[0]) + "/" + std::to_string(ws_v[1]));
+  for (size_t i = 0; i < run.source->size(); ++i)
+    if ((run.cfg.use_rotated_tiles || run.source->rotation(i) == 0) && run.source->num_voxels(i) >= 2)
+      run.pool.push_back(i);
+  if (run.pool.empty()) throw Error("training data", "no usable training tiles");
+}
 
-  std::vector<size_t> pool;
-  for (size_t i = 0; i < data.train.size(); ++i)
-    if ((cfg.use_rotated_tiles || data.train[i].rotation == 0) && data.train[i].num_voxels() >= 2) pool.push_back(i);
-  if (pool.empty()) throw Error("training data", "no usable training tiles");
-  auto tiles = std::make_shared<const std::vector<VoxelTile>>(std::move(data.train));
-  write_text(req.output + "/config.yaml", config::to_yaml(cfg));
-  log::info("training on " + std::to_string(pool.size()) + " tiles, " + std::to_string(h->num_parameters()) +
-            " parameters, stage " + cfg.stage + (cfg.freeze == "ground" ? " (G frozen)" : ""));
+// The epoch's plan: shuffled tiles, cut into global minibatches and slices.
+struct EpochPlan {
+  std::vector<size_t> order;  // source indices, epoch order
+  size_t global_batch = 0, slice = 0, slices = 0, steps = 0;
+  // Positions in `order` of slice s of step k (clipped to the epoch's end).
+  std::pair<size_t, size_t> range(size_t k, size_t s) const {
+    const size_t b = std::min(order.size(), k * global_batch + s * slice);
+    return {b, std::min(order.size(), b + slice)};
+  }
+};
 
+EpochPlan plan_epoch(const Run& run, int epoch) {
+  EpochPlan p;
+  p.order = run.pool;
+  std::mt19937_64 rng(mix(static_cast<uint64_t>(run.cfg.seed), 1000 + static_cast<uint64_t>(epoch)));
+  std::shuffle(p.order.begin(), p.order.end(), rng);
+  if (run.cfg.max_tiles_per_epoch > 0 && p.order.size() > size_t(run.cfg.max_tiles_per_epoch))
+    p.order.resize(size_t(run.cfg.max_tiles_per_epoch));
+  const size_t micro = size_t(run.cfg.micro_batches), world = size_t(run.group.world_size());
+  p.global_batch = size_t(run.cfg.batch_size) * world;
+  p.slice = size_t(run.cfg.batch_size) / micro;
+  p.slices = world * micro;
+  p.steps = (p.order.size() + p.global_batch - 1) / p.global_batch;
+  return p;
+}
+
+// Source indices this rank reads in the epoch, in the order it uses them.
+std::vector<size_t> rank_sequence(const EpochPlan& p, const ProcessGroup& g, int micro) {
+  std::vector<size_t> seq;
+  for (size_t k = 0; k < p.steps; ++k)
+    for (int m = 0; m < micro; ++m) {
+      auto [b, e] = p.range(k, size_t(g.rank() * micro + m));
+      for (size_t i = b; i < e; ++i) seq.push_back(p.order[i]);
+    }
+  return seq;
+}
+
+// One slice's inputs and targets; the loss sums and weight totals are filled by the step.
+struct Slice {
+  std::vector<std::shared_ptr<const VoxelTile>> tiles;
+  net::Batch b, bs;  // all voxels; the voxels model S sees (when split_input is nonground)
+  torch::Tensor tg, ts;
+  bool g_ok = false, s_ok = false;
+};
+
+torch::Tensor weight_total(const torch::Tensor& target, const torch::Tensor& w) {
+  auto valid = target != net::kIgnoreIndex;
+  return w.index_select(0, target.masked_select(valid)).sum();
+}
+
+void build_slice(const Run& run, Slice& sl, double* den) {
+  std::vector<const VoxelTile*> ptrs;
+  for (const auto& t : sl.tiles) ptrs.push_back(t.get());
+  const CheckpointMeta& meta = run.h->meta();
+  if (ptrs.empty()) return;
+  sl.b = net::make_batch(ptrs, meta);
+  if (sl.b.feats.size(0) < 2) return;
+  if (run.train_g) {
+    sl.tg = net::ground_target(sl.b.label);
+    den[0] += weight_total(sl.tg, run.wg).item<double>();
+    sl.g_ok = true;
+  }
+  if (!run.train_s) return;
+  if (meta.split_input == "all") {
+    sl.bs = sl.b;
+  } else {
+    std::vector<std::vector<uint8_t>> masks;
+    for (const auto* t : ptrs) {
+      std::vector<uint8_t> m(t->num_voxels(), 1);
+      for (size_t i = 0; i < t->labels.size(); ++i) m[i] = t->labels[i] != kGround;
+      masks.push_back(std::move(m));
+    }
+    sl.bs = net::make_batch(ptrs, meta, &masks);
+    if (sl.bs.feats.size(0) < 2) return;
+  }
+  sl.ts = net::split_target(sl.bs.label);
+  den[1] += weight_total(sl.ts, run.ws).item<double>();
+  sl.s_ok = true;
+}
+
+// Zero gradients for parameters a rank did not reach, so every rank reduces the same tensors.
+void collect_grads(std::vector<torch::Tensor>& params, std::vector<torch::Tensor>& grads) {
+  for (auto& p : params) {
+    if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+    grads.push_back(p.grad());
+  }
+}
+
+struct StepLoss {
+  bool stepped = false;
+  double ground = 0, split = 0;
+};
+
+// One optimizer step over the global minibatch, of which `slices` are this rank's:
+// global slice indices first_slice, first_slice + 1, ... (their dropout seeds).
+StepLoss train_step(Run& run, std::vector<Slice>& slices, uint64_t drop_seed, uint64_t first_slice) {
+  auto& G = run.h->impl()->ground;
+  auto& S = run.h->impl()->split;
+  std::vector<double> den(2, 0.0);
+  for (auto& sl : slices) build_slice(run, sl, den.data());
+  run.group.allreduce_sum(den);
+  const bool g_on = den[0] > 0, s_on = den[1] > 0;
+  StepLoss out;
+  if (!g_on && !s_on) return out;
+  run.opt->zero_grad();
+  std::vector<double> num(2, 0.0);
+  for (size_t k = 0; k < slices.size(); ++k) {
+    Slice& sl = slices[k];
+    torch::manual_seed(mix(drop_seed, first_slice + k) >> 1);  // dropout draws of this slice
+    torch::Tensor loss = torch::zeros({});
+    const auto sum_ce = [](const torch::Tensor& w) {
+      return F::CrossEntropyFuncOptions().weight(w).ignore_index(net::kIgnoreIndex).reduction(torch::kSum);
+    };
+    if (g_on && sl.g_ok) {
+      auto lg = F::cross_entropy(G->forward(sl.b), sl.tg, sum_ce(run.wg));
+      num[0] += lg.item<double>();
+      loss = loss + lg / den[0];
+    }
+    if (s_on && sl.s_ok) {
+      auto ls = F::cross_entropy(S->forward(sl.bs), sl.ts, sum_ce(run.ws));
+      num[1] += ls.item<double>();
+      loss = loss + ls / den[1];
+    }
+    if (loss.requires_grad()) loss.backward();
+  }
+  std::vector<torch::Tensor> grads;
+  if (g_on) collect_grads(run.g_params, grads);
+  if (s_on) collect_grads(run.s_params, grads);
+  run.group.allreduce_sum(grads);
+  run.group.allreduce_sum(num);
+  run.opt->step();
+  out.stepped = true;
+  out.ground = g_on ? num[0] / den[0] : 0.0;
+  out.split = s_on ? num[1] / den[1] : 0.0;
+  return out;
+}
+
+double epoch_lr(const TrainConfig& cfg, int epoch) {
+  if (cfg.lr_schedule != "cosine") return cfg.lr;
+  return cfg.lr * (0.05 + 0.95 * 0.5 * (1.0 + std::cos(M_PI * double(epoch) / double(cfg.epochs))));
+}
+
+// BatchNorm running statistics: the mean over ranks (each saw its own slices).
+void average_buffers(Run& run) {
+  if (!run.group.distributed()) return;
+  std::vector<torch::Tensor> bufs;
+  for (auto* net : {&run.h->impl()->ground, &run.h->impl()->split})
+    for (auto& b : (*net)->buffers())
+      if (b.is_floating_point()) bufs.push_back(b);
+  torch::NoGradGuard no_grad;
+  run.group.allreduce_sum(bufs);
+  for (auto& b : bufs) b.div_(double(run.group.world_size()));
+}
+
+// Trains one epoch; fills the record's loss, counts and timing.
+void run_epoch(Run& run, int epoch, EpochRecord& rec) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const TrainConfig& cfg = run.cfg;
+  rec.lr = epoch_lr(cfg, epoch);
+  for (auto& g : run.opt->param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(rec.lr);
+  const EpochPlan plan = plan_epoch(run, epoch);
+  std::vector<size_t> seq = rank_sequence(plan, run.group, cfg.micro_batches);
+  const AugmentConfig aug = cfg.augment;
+  const uint64_t aug_seed = mix(static_cast<uint64_t>(cfg.seed), static_cast<uint64_t>(epoch));
+  TileStream stream(run.source, seq, [aug, aug_seed](VoxelTile raw, size_t t) {
+    return augment_tile(raw, aug, mix(aug_seed, t));
+  }, static_cast<size_t>(cfg.data.max_resident_mb * 1048576.0), cfg.prefetch_workers, run.resident);
+  run.h->impl()->ground->train(run.train_g);
+  run.h->impl()->split->train(run.train_s);
+  log::Progress bar("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(cfg.epochs), seq.size());
+  const uint64_t drop_seed = mix(static_cast<uint64_t>(cfg.seed), 2000 + static_cast<uint64_t>(epoch));
+  double sl = 0, sg = 0, ss = 0;
+  std::vector<double> counts(2, 0.0);  // tiles, voxels (all ranks)
+  size_t nb = 0;
+  for (size_t k = 0; k < plan.steps; ++k) {
+    std::vector<Slice> slices(size_t(cfg.micro_batches));
+    for (int m = 0; m < cfg.micro_batches; ++m) {
+      auto [b, e] = plan.range(k, size_t(run.group.rank() * cfg.micro_batches + m));
+      for (size_t i = b; i < e; ++i) {
+        slices[size_t(m)].tiles.push_back(stream.next());
+        counts[0] += 1;
+        counts[1] += double(slices[size_t(m)].tiles.back()->num_voxels());
+      }
+      bar.add(e - b);
+    }
+    const uint64_t first_slice = uint64_t(k * plan.slices) + uint64_t(run.group.rank() * cfg.micro_batches);
+    StepLoss l = train_step(run, slices, drop_seed, first_slice);
+    if (!l.stepped) continue;
+    sl += l.ground + l.split, sg += l.ground, ss += l.split;
+    ++nb;
+  }
+  bar.finish();
+  run.group.allreduce_sum(counts);
+  average_buffers(run);
+  rec.tiles = size_t(counts[0]), rec.voxels = size_t(counts[1]);
+  rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  rec.tiles_per_s = rec.seconds > 0 ? double(rec.tiles) / rec.seconds : 0;
+  rec.voxels_per_s = rec.seconds > 0 ? double(rec.voxels) / rec.seconds : 0;
+  rec.loss = nb ? sl / double(nb) : 0;
+  rec.loss_ground = nb ? sg / double(nb) : 0;
+  rec.loss_split = nb ? ss / double(nb) : 0;
+  if (!std::isfinite(rec.loss)) throw Error("training", "loss is not finite at epoch " + std::to_string(epoch + 1));
+}
+
+// Rank 0: validation, best/last checkpoints, log.csv, curves and the epoch's log line.
+void finish_epoch(Run& run, int epoch, EpochRecord& rec) {
+  Hierarchy& h = *run.h;
+  CheckpointMeta& meta = h.meta();
+  h.impl()->ground->eval();
+  h.impl()->split->eval();
+  if (!run.group.is_root()) {
+    run.sum.history.push_back(rec);
+    return;
+  }
+  double score = -rec.loss;
+  if (!run.val.empty()) {
+    const auto& st = meta.stages_trained;
+    const bool ground_only = !run.train_s && !st.empty() && std::find(st.begin(), st.end(), "split") == st.end();
+    Validation v = validate(h, run.val, run.cfg.batch_size, ground_only);
+    rec.val_weighted_f1 = v.weighted_f1;
+    rec.val_f1 = v.f1;
+    rec.val_iou = v.iou;
+    if (v.score >= 0) score = v.score;
+  }
+  TrainSummary& sum = run.sum;
+  sum.history.push_back(rec);
+  meta.epoch = epoch + 1;
+  meta.created_utc = utc_now_iso();
+  meta.val_weighted_f1 = rec.val_weighted_f1;
+  meta.val_f1 = rec.val_f1;
+  meta.val_iou = rec.val_iou;
+  if (sum.best_epoch == 0 || score > sum.best_score) {
+    sum.best_score = score;
+    sum.best_epoch = epoch + 1;
+    h.save(run.best_dir);
+  }
+  YAML::Node st;
+  st["epoch"] = epoch + 1;
+  st["best_epoch"] = sum.best_epoch;
+  st["best_score"] = sum.best_score;
+  st["seed"] = run.cfg.seed;
+  for (const auto& r : sum.history) st["history"].push_back(record_to_yaml(r));
+  YAML::Emitter em;
+  em << st;
+  const std::string state_text = std::string(em.c_str()) + "\n";
+  h.save(run.last_dir, [&](const std::string& tmp) {
+    torch::save(*run.opt, tmp + "/optimizer.pt");
+    std::ofstream f(tmp + "/trainer_state.yaml");
+    f << state_text;
+    if (!f) throw Error(run.last_dir, "cannot write trainer state");
+  });
+  write_text(run.req.output + "/log.csv", csv(sum.history));
+  write_curves(run.req.output + "/curves.png", sum.history);
+  log_epoch(rec);
+}
+
+}  // namespace
+
+TrainSummary train(TrainData data, const TrainConfig& cfg, const TrainRequest& req) {
+  set_model_threads(cfg.threads);
+  if (data.train.empty() && data.train_stores.empty()) throw Error("training data", "no training tiles");
+  if (req.output.empty()) throw Error("output", "no run folder given");
+  if (cfg.batch_size % cfg.micro_batches != 0)
+    throw Error("training config", "micro_batches " + std::to_string(cfg.micro_batches) + " does not divide batch_size " +
+                                       std::to_string(cfg.batch_size));
+  ProcessGroup single(DistSetup{});
+  Run run(cfg, req, req.group ? *req.group : single);
+  run.last_dir = req.output + "/last", run.best_dir = req.output + "/best";
+  run.train_g = cfg.stage != "split" && cfg.freeze != "ground";
+  run.train_s = cfg.stage != "ground";
+  if (!run.train_g && !run.train_s) throw Error("config", "nothing to train: stage ground with freeze ground");
+  run.source = data.train_stores.empty() ? TileSource::in_memory(std::move(data.train))
+                                         : TileSource::open_stores(data.train_stores);
+  if (run.source->size() == 0) throw Error("training data", "no training tiles");
+  run.val = std::move(data.val);
+  if (run.group.is_root()) fs::create_directories(req.output);
+  open_model(run, data);
+  setup_optimizer(run);
+  setup_class_weights_and_pool(run);
+  if (run.group.is_root()) write_text(req.output + "/config.yaml", config::to_yaml(cfg));
+  log::info("training on " + std::to_string(run.pool.size()) + " tiles, " + std::to_string(run.h->num_parameters()) +
+            " parameters, stage " + cfg.stage + (cfg.freeze == "ground" ? " (G frozen)" : "") + ", " +
+            std::to_string(run.group.world_size()) + " process(es)");
   int ran = 0;
-  for (int epoch = start_epoch; epoch < cfg.epochs; ++epoch) {
+  for (int epoch = run.start_epoch; epoch < cfg.epochs; ++epoch) {
     if (cfg.stop_after > 0 && ran >= cfg.stop_after) {
-      sum.stopped_early = true;
+      run.sum.stopped_early = true;
       break;
     }
-    const auto t0 = std::chrono::steady_clock::now();
     EpochRecord rec;
     rec.epoch = epoch + 1;
-    double lr = cfg.lr;
-    if (cfg.lr_schedule == "cosine")
-      lr = cfg.lr * (0.05 + 0.95 * 0.5 * (1.0 + std::cos(M_PI * double(epoch) / double(cfg.epochs))));
-    for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
-    rec.lr = lr;
-    std::vector<size_t> order = pool;
-    std::mt19937_64 rng(mix(static_cast<uint64_t>(cfg.seed), 1000 + static_cast<uint64_t>(epoch)));
-    std::shuffle(order.begin(), order.end(), rng);
-    if (cfg.max_tiles_per_epoch > 0 && order.size() > size_t(cfg.max_tiles_per_epoch))
-      order.resize(size_t(cfg.max_tiles_per_epoch));
-    torch::manual_seed(mix(static_cast<uint64_t>(cfg.seed), 2000 + static_cast<uint64_t>(epoch)) >> 1);
-    G->train(train_g);
-    S->train(train_s);
-    const size_t n_order = order.size();
-    auto loader = torch::data::make_data_loader(
-        TileDataset(tiles, std::move(order), cfg.augment, static_cast<uint64_t>(cfg.seed), epoch),
-        torch::data::samplers::SequentialSampler(n_order),
-        torch::data::DataLoaderOptions().batch_size(size_t(cfg.batch_size)).workers(size_t(cfg.prefetch_workers))
-            .enforce_ordering(true));
-    log::Progress bar("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(cfg.epochs), n_order);
-    double sl = 0, sg = 0, ss = 0;
-    size_t nb = 0;
-    for (auto& batch : *loader) {
-      std::vector<const VoxelTile*> ptrs;
-      for (const auto& ex : batch) ptrs.push_back(ex.tile.get());
-      net::Batch b = net::make_batch(ptrs, meta);
-      rec.tiles += ptrs.size();
-      rec.voxels += static_cast<size_t>(b.feats.size(0));
-      bar.add(ptrs.size());
-      if (b.feats.size(0) < 2) continue;
-      torch::Tensor loss = torch::zeros({});
-      double lgv = 0, lsv = 0;
-      if (train_g) {
-        auto tg = net::ground_target(b.label);
-        if ((tg != net::kIgnoreIndex).any().item<bool>()) {
-          auto lg = F::cross_entropy(G->forward(b), tg,
-                                     F::CrossEntropyFuncOptions().weight(wg).ignore_index(net::kIgnoreIndex));
-          loss = loss + lg;
-          lgv = lg.item<double>();
-        }
-      }
-      if (train_s) {
-        torch::Tensor logits, ts;
-        if (meta.split_input == "all") {
-          logits = S->forward(b);
-          ts = net::split_target(b.label);
-        } else {
-          std::vector<std::vector<uint8_t>> masks;
-          for (const auto* t : ptrs) {
-            std::vector<uint8_t> m(t->num_voxels(), 1);
-            for (size_t i = 0; i < t->labels.size(); ++i) m[i] = t->labels[i] != kGround;
-            masks.push_back(std::move(m));
-          }
-          net::Batch bs = net::make_batch(ptrs, meta, &masks);
-          if (bs.feats.size(0) >= 2) {
-            logits = S->forward(bs);
-            ts = net::split_target(bs.label);
-          }
-        }
-        if (logits.defined() && (ts != net::kIgnoreIndex).any().item<bool>()) {
-          auto ls = F::cross_entropy(logits, ts, F::CrossEntropyFuncOptions().weight(ws).ignore_index(net::kIgnoreIndex));
-          loss = loss + ls;
-          lsv = ls.item<double>();
-        }
-      }
-      if (!loss.requires_grad()) continue;
-      opt.zero_grad();
-      loss.backward();
-      opt.step();
-      sl += loss.item<double>();
-      sg += lgv;
-      ss += lsv;
-      ++nb;
-    }
-    bar.finish();
-    rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    rec.tiles_per_s = rec.seconds > 0 ? double(rec.tiles) / rec.seconds : 0;
-    rec.voxels_per_s = rec.seconds > 0 ? double(rec.voxels) / rec.seconds : 0;
-    rec.loss = nb ? sl / double(nb) : 0;
-    rec.loss_ground = nb ? sg / double(nb) : 0;
-    rec.loss_split = nb ? ss / double(nb) : 0;
-    if (!std::isfinite(rec.loss)) throw Error("training", "loss is not finite at epoch " + std::to_string(epoch + 1));
-
-    G->eval();
-    S->eval();
-    double score = -rec.loss;
-    if (!data.val.empty()) {
-      Validation v = validate(*h, data.val, cfg.batch_size, !train_s && !meta.stages_trained.empty() &&
-                                                                std::find(meta.stages_trained.begin(),
-                                                                          meta.stages_trained.end(), "split") ==
-                                                                    meta.stages_trained.end());
-      rec.val_weighted_f1 = v.weighted_f1;
-      rec.val_f1 = v.f1;
-      rec.val_iou = v.iou;
-      if (v.score >= 0) score = v.score;
-    }
-    sum.history.push_back(rec);
-    meta.epoch = epoch + 1;
-    meta.created_utc = utc_now_iso();
-    meta.val_weighted_f1 = rec.val_weighted_f1;
-    meta.val_f1 = rec.val_f1;
-    meta.val_iou = rec.val_iou;
-    if (sum.best_epoch == 0 || score > sum.best_score) {
-      sum.best_score = score;
-      sum.best_epoch = epoch + 1;
-      h->save(best_dir);
-    }
-    YAML::Node st;
-    st["epoch"] = epoch + 1;
-    st["best_epoch"] = sum.best_epoch;
-    st["best_score"] = sum.best_score;
-    st["seed"] = cfg.seed;
-    for (const auto& r : sum.history) st["history"].push_back(record_to_yaml(r));
-    YAML::Emitter em;
-    em << st;
-    const std::string state_text = std::string(em.c_str()) + "\n";
-    h->save(last_dir, [&](const std::string& tmp) {
-      torch::save(opt, tmp + "/optimizer.pt");
-      std::ofstream f(tmp + "/trainer_state.yaml");
-      f << state_text;
-      if (!f) throw Error(last_dir, "cannot write trainer state");
-    });
-    write_text(req.output + "/log.csv", csv(sum.history));
-    write_curves(req.output + "/curves.png", sum.history);
-    std::ostringstream msg;
-    msg.precision(4);
-    msg << "epoch " << epoch + 1 << ": loss " << rec.loss << " (G " << rec.loss_ground << ", S " << rec.loss_split
-        << ")";
-    if (rec.val_weighted_f1 >= 0) {
-      msg << ", val wF1 " << rec.val_weighted_f1 << " F1 g/b/t";
-      for (double f : rec.val_f1) msg << " " << f;
-    }
-    msg << ", " << rec.seconds << " s, " << static_cast<long long>(rec.voxels_per_s) << " voxels/s";
-    log::info(msg.str());
+    run_epoch(run, epoch, rec);
+    finish_epoch(run, epoch, rec);
     ++ran;
   }
-  if (cfg.stop_after > 0 && ran >= cfg.stop_after && start_epoch + ran < cfg.epochs) sum.stopped_early = true;
-  return sum;
+  if (cfg.stop_after > 0 && ran >= cfg.stop_after && run.start_epoch + ran < cfg.epochs) run.sum.stopped_early = true;
+  run.sum.loader_peak_bytes = run.resident->peak.load();
+  return std::move(run.sum);
 }
 
 }  // namespace terraseg

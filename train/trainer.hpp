@@ -9,6 +9,26 @@
 //   RUN/config.yaml the effective training config
 // Randomness (shuffle order, augmentation, dropout) is derived from (seed,
 // epoch, sample), so a resumed run continues exactly as an uninterrupted one.
+//
+// Minibatches: one optimizer step consumes a global minibatch of
+// batch_size x world_size tiles (world_size = number of processes, see
+// train/distributed.hpp), the next tiles of the epoch's shuffled order. It is
+// cut into world_size x micro_batches equal slices of batch_size / micro_batches
+// consecutive tiles; rank r computes slices r*micro_batches .. +micro_batches-1.
+// Every loss term is the class-weighted mean over the voxels of the whole
+// global minibatch (per-slice sums divided by the all-reduced weight total),
+// so the summed gradients equal those of one process holding it all. What a
+// slice changes: BatchNorm batch statistics (over the slice's tiles) and the
+// dropout draws (seeded per slice index). Hence R ranks at batch b equal one
+// process at batch R*b with micro_batches R exactly, and equal one process at
+// batch R*b without micro-batches when the networks use no BatchNorm and no
+// dropout (tests/train/test_distributed.cpp). BatchNorm running statistics are
+// averaged over the ranks after every epoch, before validation and checkpoints.
+// Rank 0 alone validates and writes the run folder.
+//
+// Tiles are streamed from the stores (train/tile_stream.hpp): a rank reads
+// only the tiles of its slices, with data.max_resident_mb bounding the
+// loader's memory whatever the stores' size.
 #pragma once
 #include <cstdint>
 #include <string>
@@ -21,8 +41,20 @@
 #include "model/hierarchy.hpp"
 #include "model/net_config.hpp"
 #include "train/augment.hpp"
+#include "train/distributed.hpp"
 
 namespace terraseg {
+
+struct DataConfig {
+  double max_resident_mb = 1024;
+  template <class V>
+  void visit(V& v) {
+    v("max_resident_mb", max_resident_mb,
+      "memory bound of the training tile loader per process, in MiB: tiles are read from the stores on demand and "
+      "read ahead only within this bound (train/tile_stream.hpp)",
+      config::in_range<double>(0.01, 1048576.0));
+  }
+};
 
 struct TrainConfig {
   int epochs = 60;
@@ -42,13 +74,15 @@ struct TrainConfig {
   bool use_rotated_tiles = true;
   double height_scale = 10.0;
   std::vector<std::string> blind_features;
+  int micro_batches = 1;
+  DataConfig data;
   NetConfig ground_net, split_net;
   AugmentConfig augment;
 
   template <class V>
   void visit(V& v) {
     v("epochs", epochs, "training epochs in total", config::in_range<int>(1, 100000));
-    v("batch_size", batch_size, "tiles per minibatch", config::in_range<int>(1, 1024));
+    v("batch_size", batch_size, "tiles per minibatch and process (the global minibatch is batch_size x world size)", config::in_range<int>(1, 1024));
     v("lr", lr, "Adam learning rate", config::in_range<double>(1e-7, 1.0));
     v("weight_decay", weight_decay, "Adam weight decay (L2)", config::in_range<double>(0.0, 1.0));
     v("lr_schedule", lr_schedule, "constant or cosine (decay to 5% of lr over the epochs)",
@@ -63,7 +97,7 @@ struct TrainConfig {
       "what model S sees: all voxels, or only nonground ones (truth in training, G's output at inference); its "
       "loss is always on non-ground voxels only",
       config::one_of({"all", "nonground"}));
-    v("prefetch_workers", prefetch_workers, "background threads preparing minibatches (0 = none)",
+    v("prefetch_workers", prefetch_workers, "background threads reading and augmenting the next training tiles (0 = read in the training thread)",
       config::in_range<int>(0, 16));
     v("stop_after", stop_after, "stop after this many epochs in this invocation (0 = never; to test --resume)",
       config::non_negative<int>());
@@ -75,6 +109,11 @@ struct TrainConfig {
     v("blind_features", blind_features,
       "tile features the networks never see (fed as 0, like a feature constant over the training data), e.g. "
       "[r, g, b, has_colour] for a colour-blind model trained on coloured synthetic data; names from the tile store");
+    v("micro_batches", micro_batches,
+      "slices per minibatch and rank, whose gradients are summed (BatchNorm statistics and dropout per slice, as "
+      "on that many ranks); must divide batch_size",
+      config::in_range<int>(1, 1024));
+    v.section("data", data, "how training tiles are read from the stores");
     v.section("ground_net", ground_net, "architecture of model G (ground vs non-ground)");
     v.section("split_net", split_net, "architecture of model S (building vs tree on non-ground voxels)");
     v.section("augment", augment, "on-the-fly augmentation of training tiles");
@@ -82,7 +121,10 @@ struct TrainConfig {
 };
 
 // Training and validation tiles plus what the checkpoint must record about them.
+// Training tiles come from `train_stores` (streamed) or, when that is empty,
+// from `train` (in memory: tests, benchmarks). Validation tiles are in memory.
 struct TrainData {
+  std::vector<std::string> train_stores;
   std::vector<VoxelTile> train, val;
   VoxelConfig voxel;
   ClassMap class_map;
@@ -94,6 +136,7 @@ struct TrainRequest {
   std::string init;     // checkpoint to start from ("" = fresh)
   bool resume = false;  // continue RUN/last
   std::string command;  // recorded in checkpoints
+  ProcessGroup* group = nullptr;  // data-parallel ranks (nullptr = one process)
 };
 
 struct EpochRecord {
@@ -110,6 +153,7 @@ struct TrainSummary {
   int best_epoch = 0;
   double best_score = -1;
   bool stopped_early = false;  // stop_after reached before `epochs`
+  size_t loader_peak_bytes = 0;  // most bytes the tile loader held at once (this rank)
 };
 
 // Trains; writes the run folder. Throws Error on bad input.

@@ -3,10 +3,14 @@
 //                [--resume] [--config C] [--set key=value]
 // Trains the G/S U-Net pair on HDF5 voxel tiles (terraseg-prepare's output).
 // RUN/best is the checkpoint to use for inference; see train/trainer.hpp.
+// Data-parallel: start N copies with RANK/WORLD_SIZE/MASTER_ADDR/MASTER_PORT
+// (torchrun) or under srun (SLURM_PROCID/SLURM_NTASKS); see train/distributed.hpp.
 #include <filesystem>
 
 #include "data/cli/cli_util.hpp"
+#include "data/tiles/tiles_h5.hpp"
 #include "model/checkpoint.hpp"
+#include "train/distributed.hpp"
 #include "train/trainer.hpp"
 
 using namespace terraseg;
@@ -17,6 +21,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> data_paths, val_paths;
   std::string output, init, stage, freeze;
   bool resume = false;
+  std::string master_addr;
+  int master_port = 0;
   app.add_option("--data", data_paths, "training tiles (HDF5 from terraseg-prepare; repeatable)");
   app.add_option("--val", val_paths, "validation tiles (HDF5; repeatable); best checkpoint by its weighted F1");
   app.add_option("--output", output, "run folder (checkpoints best/ and last/, log.csv, curves.png)");
@@ -26,6 +32,10 @@ int main(int argc, char** argv) {
   app.add_option("--freeze", freeze, "ground: keep model G fixed (overrides config 'freeze')")
       ->check(CLI::IsMember({"none", "ground"}));
   app.add_flag("--resume", resume, "continue the interrupted run in --output (optimizer, epoch, RNG)");
+  app.add_option("--master-addr", master_addr,
+                 "data-parallel runs: address of rank 0 (MASTER_ADDR overrides; default 127.0.0.1)");
+  app.add_option("--master-port", master_port,
+                 "data-parallel runs: TCP port of rank 0's store (MASTER_PORT overrides; default 29500)");
   cli::add_common(app, common);
   if (int rc = cli::parse(app, argc, argv); rc >= 0) return rc;
   return cli::run("terraseg-train", [&]() {
@@ -40,23 +50,17 @@ int main(int argc, char** argv) {
     if (data_paths.empty()) throw Error("terraseg-train", "--data is required");
     if (output.empty()) throw Error("terraseg-train", "--output is required");
     if (resume && !init.empty()) throw Error("terraseg-train", "--resume and --init exclude each other");
+    DistSetup dist = dist_setup_from_env(master_addr, master_port);
+    if (dist.rank != 0) log::set_quiet(true);  // rank 0 logs
     TrainData data;
-    for (size_t i = 0; i < data_paths.size(); ++i) {
-      std::vector<VoxelTile> tiles;
-      VoxelConfig vc;
-      ClassMap cm;
-      load_tile_store(data_paths[i], tiles, &vc, &cm);
-      if (i == 0) {
-        data.voxel = vc;
-        data.class_map = cm;
-      } else if (std::abs(vc.voxel_size - data.voxel.voxel_size) > 1e-9 || vc.tile_z != data.voxel.tile_z) {
-        throw Error(data_paths[i], "voxel config differs from " + data_paths[0]);
-      }
-      if (!tiles.empty() && !data.train.empty() && tiles.front().feature_names != data.train.front().feature_names)
-        throw Error(data_paths[i], "feature list differs from " + data_paths[0]);
-      for (auto& t : tiles) data.train.push_back(std::move(t));
+    data.train_stores = data_paths;
+    {
+      TileStoreReader first(data_paths.front());  // metadata only; tiles are streamed
+      data.voxel = first.meta().voxel;
+      data.class_map = first.meta().class_map;
     }
     for (const auto& p : val_paths) {
+      if (dist.rank != 0) break;  // rank 0 alone validates
       std::vector<VoxelTile> tiles;
       VoxelConfig vc;
       load_tile_store(p, tiles, &vc, nullptr);
@@ -69,6 +73,11 @@ int main(int argc, char** argv) {
     req.output = output;
     req.init = init;
     req.resume = resume;
+    ProcessGroup group(dist);
+    req.group = &group;
+    if (group.distributed())
+      log::info("rank " + std::to_string(dist.rank) + " of " + std::to_string(dist.world_size) + " (" + dist.source +
+                "), master " + dist.master_addr + ":" + std::to_string(dist.master_port));
     for (int i = 0; i < argc; ++i) req.command += (i ? " " : "") + std::string(argv[i]);
     TrainSummary s = train(std::move(data), cfg, req);
     if (s.stopped_early)
