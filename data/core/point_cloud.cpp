@@ -74,7 +74,8 @@ void check_col(const V& v, size_t n, const char* name, const std::string& where)
   X(point_source_id)                \
   X(gps_time)                       \
   X(rgb)                            \
-  X(nir)
+  X(nir)                            \
+  X(las_grid)
 
 void PointCloud::resize(size_t n) {
   xyz.resize(n, Eigen::Vector3f::Zero());
@@ -90,6 +91,16 @@ void PointCloud::reserve(size_t n) {
   TERRASEG_FOR_EACH_COLUMN(X)
 #undef X
   for (auto& e : extra) e.values.reserve(n);
+}
+
+bool PointCloud::las_grid_of(size_t i, std::array<int32_t, 3>& g) const {
+  if (las_grid.empty() || !las.valid) return false;
+  g = las_grid[i];
+  for (int a = 0; a < 3; ++a) {
+    const int64_t o = std::llround((origin[a] - las.offset[a]) / las.scale[a]);
+    if (static_cast<float>((int64_t(g[a]) - o) * las.scale[a]) != xyz[i][a]) return false;
+  }
+  return true;
 }
 
 PointCloud PointCloud::empty_like() const {

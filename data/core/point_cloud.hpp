@@ -83,6 +83,10 @@ struct PointCloud {
   std::vector<double> gps_time;
   std::vector<std::array<uint16_t, 3>> rgb;  // 16-bit colour as stored
   std::vector<uint16_t> nir;
+  // The LAS reader's stored integers X/Y/Z. A LAS write with the same scale and offset
+  // uses them for the points whose xyz they still give exactly (las_grid_of), so that
+  // grids finer than float local coordinates (1e-5 over 1 km) survive byte for byte.
+  std::vector<std::array<int32_t, 3>> las_grid;
   std::vector<ExtraDim> extra;
 
   Crs crs;
@@ -97,6 +101,10 @@ struct PointCloud {
   bool rgb_nonzero() const;
 
   Eigen::Vector3d world(size_t i) const { return origin + xyz[i].cast<double>(); }
+  // The stored LAS integers of point i when they still give xyz[i] exactly through
+  // las.scale/offset and this origin (the reader's own conversion); false otherwise
+  // (no grid column, moved points, another origin).
+  bool las_grid_of(size_t i, std::array<int32_t, 3>& g) const;
   // Metres per stored unit horizontally / vertically (from crs).
   double xy_metres_per_unit() const { return metres_per_unit(crs.horizontal_units); }
   double z_metres_per_unit() const { return metres_per_unit(crs.vertical_units); }

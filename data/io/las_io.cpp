@@ -464,6 +464,7 @@ class LasReader final : public PointReader {
     if (lay_.gps >= 0) c.gps_time.resize(n); else c.gps_time.clear();
     if (lay_.rgb >= 0) c.rgb.resize(n); else c.rgb.clear();
     if (lay_.nir >= 0) c.nir.resize(n); else c.nir.clear();
+    c.las_grid.resize(n);
     c.extra.resize(hdr_.prototype.extra.size());
     for (size_t k = 0; k < c.extra.size(); ++k) {
       const ExtraDim& p = hdr_.prototype.extra[k];
@@ -487,9 +488,10 @@ class LasReader final : public PointReader {
                  sz = hdr_.prototype.las.scale.z();
     for (size_t i = 0; i < n; ++i, p += rec_len_) {
       const size_t j = at + i;
-      c.xyz[j] = Eigen::Vector3f(static_cast<float>((int64_t(ld<int32_t>(p)) - o_[0]) * sx),
-                                 static_cast<float>((int64_t(ld<int32_t>(p + 4)) - o_[1]) * sy),
-                                 static_cast<float>((int64_t(ld<int32_t>(p + 8)) - o_[2]) * sz));
+      c.las_grid[j] = {ld<int32_t>(p), ld<int32_t>(p + 4), ld<int32_t>(p + 8)};
+      c.xyz[j] = Eigen::Vector3f(static_cast<float>((int64_t(c.las_grid[j][0]) - o_[0]) * sx),
+                                 static_cast<float>((int64_t(c.las_grid[j][1]) - o_[1]) * sy),
+                                 static_cast<float>((int64_t(c.las_grid[j][2]) - o_[2]) * sz));
       c.intensity[j] = ld<uint16_t>(p + 12);
       const uint8_t b14 = p[14], b15 = p[15];
       if (lay_.legacy) {
@@ -793,7 +795,9 @@ class LasWriter final : public PointWriter {
       throw Error(path, "cannot write point format " + std::to_string(fmt) + " (supported: 0-3, 6-8)");
     lay_ = layout_of(fmt);
     minor_ = L.valid ? L.version_minor : opt.las_version_minor;
-    if (minor_ < 2) minor_ = 2;
+    // LAS 1.0/1.1 headers are kept for formats 0-1 read from such files (same 227-byte layout);
+    // formats 2-3 need 1.2.
+    if (minor_ < 2 && !(L.valid && fmt <= 1)) minor_ = 2;
     if (minor_ > 4) minor_ = 4;
     if (fmt >= 6) minor_ = 4;
     if (L.valid) {
@@ -916,14 +920,18 @@ class LasWriter final : public PointWriter {
     for (size_t k = 0; k < extras_.size(); ++k) ex[k] = c.find_extra(extras_[k].name);
     double base[3];
     for (int a = 0; a < 3; ++a) base[a] = (c.origin[a] - offset_[a]) / scale_[a];
+    // The stored integers of points read from LAS on this same grid are written back as they were.
+    const bool same_grid = c.las.valid && !c.las_grid.empty() && c.las.scale == scale_ && c.las.offset == offset_;
+    std::array<int32_t, 3> g;
     const size_t block = 1 << 16;  // encode in blocks: memory stays small for any chunk size
     for (size_t b0 = 0; b0 < n; b0 += block) {
       const size_t b1 = std::min(n, b0 + block);
       buf_.assign((b1 - b0) * rec_len_, 0);
       uint8_t* p = buf_.data();
       for (size_t i = b0; i < b1; ++i, p += rec_len_) {
+        const bool stored = same_grid && c.las_grid_of(i, g);
         for (int a = 0; a < 3; ++a) {
-          double v = std::round(base[a] + static_cast<double>(c.xyz[i][a]) / scale_[a]);
+          double v = stored ? g[a] : std::round(base[a] + static_cast<double>(c.xyz[i][a]) / scale_[a]);
           if (!(v >= -2147483648.0 && v <= 2147483647.0))
             throw Error(path_, "point " + std::to_string(count_ + i) +
                                    " does not fit the LAS scale/offset (coordinate out of the 32-bit range)");

@@ -74,6 +74,12 @@ const std::vector<Expected> kExpected = {
     {"stbarth/stbarth_100m.las", 249120, {{1, 114784}, {2, 30825}, {5, 49196}, {6, 54277}, {7, 38}}},
     {"toronto/ttp_2015.las", 89815, {{2, 45955}, {3, 25416}, {4, 656}, {5, 17788}}},
     {"toronto/ttp_2023.las", 81515, {{1, 37966}, {2, 41915}, {7, 37}, {9, 1592}, {18, 5}}},
+    {"regions/corsica_1216477_6051706.las", 30392, {{1, 3}, {2, 25133}, {3, 177}, {4, 307}, {5, 343}, {9, 4425}, {65, 4}}},
+    {"regions/mississippi_mvk_thin_usft.las", 6280, {{1, 129}, {2, 1693}, {4, 141}, {5, 578}, {9, 37}, {12, 3702}}},
+    {"regions/pyrenees_698000_6259242.las", 37805,
+     {{1, 355}, {2, 22859}, {3, 929}, {4, 1816}, {5, 9974}, {17, 1333}, {65, 539}}},
+    {"regions/savoie_semis_2022_0906_6665.las", 64572, {{1, 96}, {2, 4820}, {3, 1192}, {4, 959}, {5, 57505}}},
+    {"regions/warsaw_small.las", 3000, {{0, 433}, {2, 1381}, {3, 257}, {4, 27}, {5, 902}}},
 };
 
 // A figure as the README writes it: value with the half-unit of its last digit.
@@ -139,6 +145,25 @@ const std::vector<Rounded> kReadme = {
     {{"rgb/lidarprod_870000_6618000.las"}, {2}, 34000, 500},
     {{"rgb/lidarprod_870000_6618000.las"}, {6}, 6500, 50},
     {{"rgb/redrocks_drone_photogrammetry.ply"}, {}, 43000, 500},
+    {{"regions/savoie_semis_2022_0906_6665.las"}, {}, 64572, 0},
+    {{"regions/savoie_semis_2022_0906_6665.las"}, {2}, 4800, 50},
+    {{"regions/savoie_semis_2022_0906_6665.las"}, {3, 4, 5}, 59700, 50},
+    {{"regions/corsica_1216477_6051706.las"}, {}, 30392, 0},
+    {{"regions/corsica_1216477_6051706.las"}, {2}, 25000, 500},
+    {{"regions/corsica_1216477_6051706.las"}, {9}, 4400, 50},
+    {{"regions/corsica_1216477_6051706.las"}, {3, 4, 5}, 800, 50},
+    {{"regions/pyrenees_698000_6259242.las"}, {}, 37805, 0},
+    {{"regions/pyrenees_698000_6259242.las"}, {2}, 22900, 50},
+    {{"regions/pyrenees_698000_6259242.las"}, {3, 4, 5}, 12700, 50},
+    {{"regions/pyrenees_698000_6259242.las"}, {17}, 1300, 50},
+    {{"regions/mississippi_mvk_thin_usft.las"}, {}, 6280, 0},
+    {{"regions/mississippi_mvk_thin_usft.las"}, {2}, 1700, 50},
+    {{"regions/mississippi_mvk_thin_usft.las"}, {4, 5}, 700, 50},
+    {{"regions/mississippi_mvk_thin_usft.las"}, {12}, 3700, 50},
+    {{"regions/warsaw_small.las"}, {}, 3000, 0},
+    {{"regions/warsaw_small.las"}, {0}, 433, 0},
+    {{"regions/warsaw_small.las"}, {2}, 1400, 50},
+    {{"regions/warsaw_small.las"}, {3, 4, 5}, 1200, 50},
 };
 // Classes the README says are present (counts not given).
 const std::vector<std::pair<const char*, std::vector<int>>> kPresent = {
@@ -156,8 +181,12 @@ const std::vector<std::pair<const char*, std::vector<int>>> kPresent = {
 TEST(Info, EveryRealFileMatchesCountsAndHistograms) {
   TERRASEG_REQUIRE_REAL_DATA();
   const std::string dir = real_data_dir();
-  std::vector<std::string> files = files_with_ext(dir, ".las");
-  for (const auto& p : files_with_ext(dir, ".ply")) files.push_back(p);
+  std::vector<std::string> files;
+  // laz/ holds third-party LAS twins of LAZ files, whose README gives no figures: the LAZ
+  // tests compare them record by record with their compressed twins instead.
+  for (const auto& ext : {".las", ".ply"})
+    for (const auto& p : files_with_ext(dir, ext))
+      if (std::filesystem::relative(p, dir).string().rfind("laz/", 0) != 0) files.push_back(p);
   std::set<std::string> expected_files;
   for (const auto& e : kExpected) expected_files.insert(e.file);
   std::set<std::string> seen;

@@ -3,6 +3,8 @@
 // records; LAS->PLY->LAS keeps coordinates on the file's grid, classes and RGB.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "data/io/ply_io.hpp"
@@ -13,7 +15,24 @@ using namespace terraseg;
 using namespace terraseg::test;
 
 namespace {
-std::vector<std::string> real_las_files() { return files_with_ext(real_data_dir(), ".las"); }
+// Every real LAS file with points (a zero-point file is refused as bad input by read_cloud;
+// the LAS reader tests cover that message).
+std::vector<std::string> real_las_files() {
+  std::vector<std::string> out;
+  for (const auto& f : files_with_ext(real_data_dir(), ".las"))
+    if (open_reader(f)->header().point_count > 0) out.push_back(f);
+  return out;
+}
+// True when float local coordinates around the cloud's origin resolve the file's grid
+// (extent / scale below 2^22 on every axis). PLY carries float-local points through the
+// reader, so finer grids (1e-5 over 1 km) come back to within float precision only.
+bool float_holds_grid(const PointCloud& a) {
+  Eigen::Vector3d lo, hi;
+  a.bounds(lo, hi);
+  for (int k = 0; k < 3; ++k)
+    if ((hi[k] - lo[k] + std::fabs(a.origin[k] - 0.5 * (lo[k] + hi[k]))) / a.las.scale[k] > 4194304.0) return false;
+  return true;
+}
 }  // namespace
 
 TEST(IoRoundTrip, LasToLasKeepsPointRecordsExactly) {
@@ -71,18 +90,38 @@ TEST(IoRoundTrip, LasToPlyToLasKeepsGridClassesAndRgb) {
     write_cloud(p, t.file("b.las"));
     PointCloud b = read_cloud(t.file("b.las"));
     ASSERT_EQ(b.size(), a.size());
+    Eigen::Vector3d lo, hi;
+    a.bounds(lo, hi);
+    // a's grid survives when float resolves it and b's grid (the writer's default scale for a
+    // cloud from PLY) contains it (a's scale a whole multiple of b's).
+    bool exact_grid = float_holds_grid(a);
+    for (int k = 0; k < 3; ++k) {
+      const double r = a.las.scale[k] / b.las.scale[k];
+      if (r < 0.999 || std::fabs(r - std::round(r)) > 1e-6) exact_grid = false;
+    }
     for (size_t i = 0; i < a.size(); ++i) {
-      ASSERT_EQ(grid(b, i, a.las.scale, a.las.offset), grid(a, i, a.las.scale, a.las.offset)) << "point " << i;
-      for (int k = 0; k < 3; ++k) ASSERT_NEAR(b.world(i)[k], a.world(i)[k], 0.5 * a.las.scale[k] + 1e-6);
+      if (exact_grid)
+        ASSERT_EQ(grid(b, i, a.las.scale, a.las.offset), grid(a, i, a.las.scale, a.las.offset)) << "point " << i;
+      for (int k = 0; k < 3; ++k) {
+        const double float_step = (hi[k] - lo[k] + std::fabs(a.origin[k] - lo[k])) * 1.2e-7;
+        // Off the float-resolved grids, b is on the writer's default grid (scale of b.las).
+        const double tol = exact_grid ? 0.5 * a.las.scale[k] : 0.5 * b.las.scale[k] + 2 * float_step;
+        ASSERT_NEAR(b.world(i)[k], a.world(i)[k], tol + 1e-6);
+      }
     }
     EXPECT_EQ(b.classification, a.classification);
     EXPECT_EQ(b.rgb, a.rgb);
     EXPECT_EQ(b.intensity, a.intensity);
     EXPECT_EQ(b.return_number, a.return_number);
-    EXPECT_EQ(b.gps_time, a.gps_time);
+    if (a.gps_time.empty())  // written as format 6-8, which always stores a GPS time: zero
+      EXPECT_TRUE(std::all_of(b.gps_time.begin(), b.gps_time.end(), [](double t) { return t == 0; }));
+    else
+      EXPECT_EQ(b.gps_time, a.gps_time);
     ASSERT_EQ(b.extra.size(), a.extra.size());
     for (size_t k = 0; k < a.extra.size(); ++k) {
-      const ExtraDim* e = b.find_extra(a.extra[k].name);
+      std::string ply_name = a.extra[k].name;  // PLY property names have no spaces: '_' instead
+      std::replace(ply_name.begin(), ply_name.end(), ' ', '_');
+      const ExtraDim* e = b.find_extra(ply_name);
       ASSERT_NE(e, nullptr) << a.extra[k].name;
       for (size_t i = 0; i < a.size(); ++i) ASSERT_NEAR(e->values[i], a.extra[k].values[i], 1e-6 * (1 + std::fabs(a.extra[k].values[i])));
     }

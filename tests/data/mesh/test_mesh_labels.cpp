@@ -162,7 +162,17 @@ TEST(MeshLabels, WritersPerClassPlyGroups) {
 }
 
 TEST(MeshLabels, ReadCloudSamplesMeshes) {
-  // read_cloud / open_reader accept meshes (sampled with the process-wide options)
+  // Without the mesh library's handlers a mesh is refused, naming the file ...
+  set_mesh_input_handlers({});
+  try {
+    read_cloud(asset("textured_quad.obj"));
+    ADD_FAILURE() << "a mesh was read without mesh inputs enabled";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("textured_quad.obj"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("terraseg-mesh-sample"), std::string::npos) << e.what();
+  }
+  // ... and with them read_cloud / open_reader accept meshes (sampled with the process-wide options)
+  enable_mesh_inputs();
   PointCloud pc = read_cloud(asset("textured_quad.obj"));
   EXPECT_NEAR(double(pc.size()), 16 * mesh_sample_defaults().density, 1);
   EXPECT_TRUE(pc.has_rgb());
