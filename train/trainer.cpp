@@ -461,6 +461,7 @@ struct StepLoss {
 // One optimizer step over the global minibatch, of which `slices` are this rank's:
 // global slice indices first_slice, first_slice + 1, ... (their dropout seeds).
 StepLoss train_step(Run& run, std::vector<Slice>& slices, uint64_t drop_seed, uint64_t first_slice) {
+  const bool sliced = run.group.world_size() * run.cfg.micro_batches > 1;
   auto& G = run.h->impl()->ground;
   auto& S = run.h->impl()->split;
   std::vector<double> den(2, 0.0);
@@ -473,7 +474,9 @@ StepLoss train_step(Run& run, std::vector<Slice>& slices, uint64_t drop_seed, ui
   std::vector<double> num(2, 0.0);
   for (size_t k = 0; k < slices.size(); ++k) {
     Slice& sl = slices[k];
-    torch::manual_seed(mix(drop_seed, first_slice + k) >> 1);  // dropout draws of this slice
+    // Dropout draws: seeded per global slice when the minibatch is sliced; one
+    // process without slices keeps one stream per epoch (as before slicing existed).
+    if (sliced) torch::manual_seed(mix(drop_seed, first_slice + k) >> 1);
     torch::Tensor loss = torch::zeros({});
     const auto sum_ce = [](const torch::Tensor& w) {
       return F::CrossEntropyFuncOptions().weight(w).ignore_index(net::kIgnoreIndex).reduction(torch::kSum);
@@ -536,6 +539,7 @@ void run_epoch(Run& run, int epoch, EpochRecord& rec) {
   run.h->impl()->split->train(run.train_s);
   log::Progress bar("epoch " + std::to_string(epoch + 1) + "/" + std::to_string(cfg.epochs), seq.size());
   const uint64_t drop_seed = mix(static_cast<uint64_t>(cfg.seed), 2000 + static_cast<uint64_t>(epoch));
+  torch::manual_seed(drop_seed >> 1);
   double sl = 0, sg = 0, ss = 0;
   std::vector<double> counts(2, 0.0);  // tiles, voxels (all ranks)
   size_t nb = 0;

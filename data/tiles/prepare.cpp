@@ -5,12 +5,20 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <limits>
+#include <random>
+
+#include <unistd.h>
 
 #include "data/core/error.hpp"
 #include "data/io/io.hpp"
 #include "data/core/log.hpp"
 #include "data/tiles/tiles_h5.hpp"
+
+namespace fs = std::filesystem;
 
 namespace terraseg {
 
@@ -214,7 +222,309 @@ double thin_fraction(const PrepareConfig& cfg, int rot, int ix, int iy) {
          hi = std::log(std::max(cfg.thin_keep_min, cfg.thin_keep_max));
   return std::exp(lo + (hi - lo) * unit(mix64(h)));
 }
+
+// Frames of the rotations about the scene centre, each with the tiling of its rotated box.
+std::vector<Frame> make_frames(const Scene& scene, const PrepareConfig& cfg, const Eigen::Vector2d& centre) {
+  std::vector<Frame> frames(size_t(cfg.rotations));
+  for (int r = 0; r < cfg.rotations; ++r) {
+    Frame& f = frames[size_t(r)];
+    f.index = r;
+    f.deg = 360.0 * r / cfg.rotations;
+    double a = f.deg * M_PI / 180.0;
+    f.c = std::cos(a), f.s = std::sin(a);
+    f.centre = centre;
+    Eigen::Vector2d lo(1e300, 1e300), hi(-1e300, -1e300);
+    for (int k = 0; k < 4; ++k) {
+      double x = (k & 1) ? scene.max().x() : scene.min().x(), y = (k & 2) ? scene.max().y() : scene.min().y(), rx, ry;
+      f.rot(x, y, rx, ry);
+      lo = lo.cwiseMin(Eigen::Vector2d(rx, ry)), hi = hi.cwiseMax(Eigen::Vector2d(rx, ry));
+    }
+    f.tiling = make_tiling(cfg.voxel, lo, hi);
+  }
+  return frames;
+}
+
+// Rows [r0, r1) of tiles of one rotation, produced together from the points of
+// their y range (halo included).
+struct Band {
+  int frame = 0, r0 = 0, r1 = 0;
+  double ylo = 0, yhi = 0;  // rotated y range of the band's points
+};
+
+Band make_band(const Frame& f, int r0, int r1) {
+  const Tiling& tl = f.tiling;
+  return Band{f.index, r0, r1, tl.core_min(0, r0).y() - tl.halo, tl.core_min(0, r1).y() + tl.halo};
+}
+
+// Bands: one per rotation when the scene is in memory; else rows grouped so that
+// each band holds at most max_points_in_memory points (one counting pass).
+std::vector<Band> plan_bands(Scene& scene, const std::vector<Frame>& frames, const PrepareConfig& cfg,
+                             PrepareStats& st) {
+  std::vector<Band> bands;
+  if (scene.in_memory()) {
+    for (const auto& f : frames) bands.push_back(make_band(f, 0, f.tiling.ny_tiles));
+    return bands;
+  }
+  std::vector<std::vector<int64_t>> rows(frames.size());
+  for (const auto& f : frames) rows[size_t(f.index)].assign(size_t(f.tiling.ny_tiles), 0);
+  scene.for_each_chunk([&](const Points& p) {
+    for (const auto& f : frames)
+      for (size_t i = 0; i < p.size(); ++i) {
+        double rx, ry;
+        f.rot(p.x[i], p.y[i], rx, ry);
+        int ix, y0, y1;
+        f.tiling.tile_of(rx, ry - f.tiling.halo, ix, y0);
+        f.tiling.tile_of(rx, ry + f.tiling.halo, ix, y1);
+        for (int y = std::max(0, y0); y <= std::min(f.tiling.ny_tiles - 1, y1); ++y) rows[size_t(f.index)][size_t(y)]++;
+      }
+  });
+  st.passes++;
+  for (const auto& f : frames) {
+    int start = 0;
+    int64_t acc = 0;
+    for (int y = 0; y < f.tiling.ny_tiles; ++y) {
+      // halo copies of the x direction add up to (1 + 2 halo / tile)
+      int64_t n = int64_t(double(rows[size_t(f.index)][size_t(y)]) * (1.0 + 2.0 * f.tiling.halo / f.tiling.tile_size));
+      if (y > start && acc + n > cfg.max_points_in_memory) {
+        bands.push_back(make_band(f, start, y));
+        start = y, acc = 0;
+      }
+      acc += n;
+    }
+    bands.push_back(make_band(f, start, f.tiling.ny_tiles));
+  }
+  return bands;
+}
+
+// Appends point i of p, rotated into frame f, to `out` when it falls in the band.
+inline bool take_point(const Points& p, size_t i, const Frame& f, const Band& b, Points& out) {
+  double rx, ry;
+  f.rot(p.x[i], p.y[i], rx, ry);
+  if (ry < b.ylo || ry >= b.yhi) return false;
+  out.x.push_back(rx), out.y.push_back(ry), out.z.push_back(p.z[i]), out.cls.push_back(p.cls[i]);
+  out.rgb.push_back(p.rgb[i]), out.has_rgb.push_back(p.has_rgb[i]), out.gidx.push_back(p.gidx[i]);
+  out.ret.push_back(p.ret[i]);
+  return true;
+}
+
+// Streamed scenes: ONE pass over the inputs distributes every point to the
+// scratch file of each band (of every rotation) that needs it; a band is then
+// read back from its file alone. So the inputs are decoded a fixed number of
+// times (scan, count, bucket) whatever the rotations and bands.
+class BandBuckets {
+ public:
+  BandBuckets(Scene& scene, const std::vector<Frame>& frames, const std::vector<Band>& bands, int64_t buffer_points)
+      : bands_(bands) {
+    const char* tmp = std::getenv("TMPDIR");
+    std::random_device rd;
+    dir_ = fs::path(tmp && *tmp ? tmp : fs::temp_directory_path().string()) /
+           (".terraseg-prepare-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
+    fs::create_directories(dir_);
+    std::vector<Points> buf(bands.size());
+    int64_t buffered = 0;
+    scene.for_each_chunk([&](const Points& p) {
+      for (size_t b = 0; b < bands.size(); ++b)
+        for (size_t i = 0; i < p.size(); ++i) buffered += take_point(p, i, frames[size_t(bands[b].frame)], bands[b], buf[b]);
+      if (buffered < buffer_points) return;
+      for (size_t b = 0; b < bands.size(); ++b) flush(b, buf[b]);
+      buffered = 0;
+    });
+    for (size_t b = 0; b < bands.size(); ++b) flush(b, buf[b]);
+  }
+  ~BandBuckets() {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  BandBuckets(const BandBuckets&) = delete;
+  BandBuckets& operator=(const BandBuckets&) = delete;
+
+  void read(size_t b, Points& out) const {
+    out.clear();
+    const std::string path = file(b);
+    std::ifstream f(path, std::ios::binary);
+    uint64_t n = 0;
+    while (f.read(reinterpret_cast<char*>(&n), sizeof n)) {
+      const size_t base = out.size();
+      out.x.resize(base + n), out.y.resize(base + n), out.z.resize(base + n), out.cls.resize(base + n);
+      out.rgb.resize(base + n), out.has_rgb.resize(base + n), out.ret.resize(base + n), out.gidx.resize(base + n);
+      get(f, out.x, base, n), get(f, out.y, base, n), get(f, out.z, base, n), get(f, out.cls, base, n);
+      get(f, out.rgb, base, n), get(f, out.has_rgb, base, n), get(f, out.ret, base, n), get(f, out.gidx, base, n);
+      if (!f) throw Error(path, "scratch band file truncated");
+    }
+  }
+
+ private:
+  std::string file(size_t b) const { return (dir_ / ("band" + std::to_string(b) + ".bin")).string(); }
+  template <class T>
+  static void put(std::ofstream& f, const std::vector<T>& v) {
+    f.write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * sizeof(T)));
+  }
+  template <class T>
+  static void get(std::ifstream& f, std::vector<T>& v, size_t base, size_t n) {
+    f.read(reinterpret_cast<char*>(v.data() + base), std::streamsize(n * sizeof(T)));
+  }
+  void flush(size_t b, Points& p) const {
+    if (p.size() == 0) return;
+    std::ofstream f(file(b), std::ios::binary | std::ios::app);
+    const uint64_t n = p.size();
+    f.write(reinterpret_cast<const char*>(&n), sizeof n);
+    put(f, p.x), put(f, p.y), put(f, p.z), put(f, p.cls), put(f, p.rgb), put(f, p.has_rgb), put(f, p.ret), put(f, p.gidx);
+    if (!f) throw Error(file(b), "cannot write scratch band file (disk full? set TMPDIR)");
+    p.clear();
+  }
+  std::vector<Band> bands_;
+  fs::path dir_;
+};
+
+// Which band points each tile of the band's rows holds (core + halo), and which are core.
+struct BandMembers {
+  std::vector<std::vector<uint32_t>> members;
+  std::vector<std::vector<uint8_t>> is_core;
+};
+
+BandMembers band_members(const Points& band, const Tiling& tl, int r0, int r1) {
+  const int nxt = tl.nx_tiles, nrows = r1 - r0;
+  BandMembers m;
+  m.members.resize(size_t(nxt) * size_t(nrows));
+  m.is_core.resize(m.members.size());
+  for (size_t i = 0; i < band.size(); ++i) {
+    int cx, cy, x0, y0, x1, y1;
+    tl.tile_of(band.x[i], band.y[i], cx, cy);
+    tl.tile_of(band.x[i] - tl.halo, band.y[i] - tl.halo, x0, y0);
+    tl.tile_of(band.x[i] + tl.halo, band.y[i] + tl.halo, x1, y1);
+    for (int iy = std::max(r0, y0); iy <= std::min(r1 - 1, y1); ++iy)
+      for (int ix = std::max(0, x0); ix <= std::min(nxt - 1, x1); ++ix) {
+        size_t k = size_t(iy - r0) * size_t(nxt) + size_t(ix);
+        m.members[k].push_back(uint32_t(i));
+        m.is_core[k].push_back(ix == cx && iy == cy);
+      }
+  }
+  return m;
+}
+
+// One voxelized tile and what the statistics need of it.
+struct TileResult {
+  VoxelTile tile;
+  bool valid = false;
+  int64_t core_points = 0, agree_total = 0, agree_ok = 0;
+};
+
+// Voxelizes tile k of the band (thinning, back-projection check); invalid when too few core points.
+TileResult voxelize_member_tile(const Points& band, const BandMembers& bm, size_t k, const Frame& f, int r0,
+                                const Eigen::Vector2d& centre, double z_ref, const PrepareConfig& cfg) {
+  TileResult res;
+  const Tiling& tl = f.tiling;
+  const int nxt = tl.nx_tiles;
+  const int iy = r0 + int(k / size_t(nxt)), ix = int(k % size_t(nxt));
+  const auto& mem = bm.members[k];
+  int64_t ncore = 0;
+  for (uint8_t c : bm.is_core[k]) ncore += c;
+  if (ncore < cfg.min_core_points) return res;
+  const double frac = thin_fraction(cfg, f.index, ix, iy);
+  const uint64_t thin_salt = mix64(uint64_t(cfg.seed) ^ (uint64_t(f.index) << 56));
+  Eigen::Vector2d cm = tl.core_min(ix, iy);
+  std::vector<float> x, y, z;
+  std::vector<uint8_t> cls, core, ret;
+  std::vector<std::array<uint16_t, 3>> rgb;
+  x.reserve(mem.size()), y.reserve(mem.size()), z.reserve(mem.size()), cls.reserve(mem.size());
+  bool colour = false;
+  for (size_t j = 0; j < mem.size(); ++j) {
+    uint32_t i = mem[j];
+    if (frac < 1.0 && unit(mix64(band.gidx[i] ^ thin_salt)) >= frac) continue;
+    x.push_back(float(band.x[i] - cm.x()));
+    y.push_back(float(band.y[i] - cm.y()));
+    z.push_back(band.z[i]);
+    cls.push_back(band.cls[i]);
+    core.push_back(bm.is_core[k][j]);
+    rgb.push_back(band.rgb[i]);
+    ret.push_back(band.ret[i]);
+    colour |= band.has_rgb[i] != 0;
+  }
+  for (uint8_t c : core) res.core_points += c;
+  if (res.core_points < cfg.min_core_points) return res;
+  TilePoints tp;
+  tp.n = x.size();
+  tp.x = x.data(), tp.y = y.data(), tp.z = z.data(), tp.cls = cls.data();
+  tp.rgb = colour ? rgb.data() : nullptr;
+  tp.rgb_scale = 1.0 / 65535.0;
+  tp.returns = ret.data();
+  std::vector<int32_t> pv;
+  res.tile = voxelize_points(tp, cfg.voxel, cm, z_ref, &pv);
+  VoxelTile& t = res.tile;
+  t.tile_ix = ix, t.tile_iy = iy, t.rotation = f.index, t.rotation_deg = f.deg, t.scene_centre = centre;
+  for (size_t j = 0; j < pv.size(); ++j) {
+    if (!core[j] || cls[j] >= kNumClasses) continue;
+    ++res.agree_total;
+    res.agree_ok += pv[j] >= 0 && t.labels[size_t(pv[j])] == cls[j];
+  }
+  res.valid = true;
+  return res;
+}
+
+void record_tile(const TileResult& r, int rotation, TileStoreWriter& writer, PrepareStats& st) {
+  writer.write(r.tile);
+  st.tiles++;
+  st.voxels += int64_t(r.tile.num_voxels());
+  st.tile_points += r.core_points;
+  st.backproject_total += r.agree_total;
+  st.backproject_agree += r.agree_ok;
+  for (size_t v = 0; v < r.tile.num_voxels(); ++v) {
+    if (!r.tile.in_core(r.tile.coords[v][0], r.tile.coords[v][1])) continue;
+    uint8_t l = r.tile.labels[v];
+    st.class_voxels[size_t(rotation)][l < kNumClasses ? l : 3]++;
+  }
+}
+
+// Voxelizes the band's tiles in parallel batches and writes them in order.
+void write_band(const Points& band, const Frame& f, const Band& b, const Eigen::Vector2d& centre, double z_ref,
+                const PrepareConfig& cfg, TileStoreWriter& writer, PrepareStats& st) {
+  const BandMembers bm = band_members(band, f.tiling, b.r0, b.r1);
+  const size_t T = bm.members.size(), batch = 32;
+  for (size_t b0 = 0; b0 < T; b0 += batch) {
+    const size_t b1 = std::min(T, b0 + batch);
+    std::vector<TileResult> out(b1 - b0);
+#pragma omp parallel for schedule(dynamic, 1)
+    for (long kk = long(b0); kk < long(b1); ++kk)
+      out[size_t(kk) - b0] = voxelize_member_tile(band, bm, size_t(kk), f, b.r0, centre, z_ref, cfg);
+    for (const auto& r : out)
+      if (r.valid) record_tile(r, f.index, writer, st);
+  }
+}
+
+TileStoreMeta store_meta(const Scene& scene, const std::vector<std::string>& inputs, const PrepareConfig& cfg) {
+  TileStoreMeta meta;
+  meta.voxel = cfg.voxel;
+  meta.crs_wkt = scene.crs().wkt;
+  meta.crs_epsg = scene.crs().epsg;
+  meta.class_map = load_class_map(cfg.class_map);
+  meta.config_yaml = config::to_yaml(cfg);
+  meta.sources = inputs;
+  return meta;
+}
+
 }  // namespace
+
+std::vector<std::string> shard_inputs(const std::vector<std::string>& inputs, int index, int count) {
+  if (count < 1 || index < 0 || index >= count)
+    throw Error("--shard", std::to_string(index) + "/" + std::to_string(count) + " is not a shard (need 0 <= I < N)");
+  std::vector<double> points;
+  double total = 0;
+  for (const auto& p : inputs) {
+    points.push_back(double(open_reader(p)->header().point_count));
+    total += points.back();
+  }
+  std::vector<std::string> out;
+  double before = 0;
+  for (size_t i = 0; i < inputs.size(); ++i) {
+    const double middle = total > 0 ? (before + 0.5 * points[i]) / total : (double(i) + 0.5) / double(inputs.size());
+    if (std::min(count - 1, int(middle * count)) == index) out.push_back(inputs[i]);
+    before += points[i];
+  }
+  if (out.empty())
+    throw Error("--shard", "shard " + std::to_string(index) + "/" + std::to_string(count) + " gets none of the " +
+                               std::to_string(inputs.size()) + " input files");
+  return out;
+}
 
 PrepareStats prepare_tiles(const std::vector<std::string>& inputs, const std::string& output,
                            const PrepareConfig& cfg) {
@@ -227,184 +537,31 @@ PrepareStats prepare_tiles(const std::vector<std::string>& inputs, const std::st
   st.input_points = int64_t(scene.total());
   log::info("prepare: " + std::to_string(scene.total()) + " points in " + std::to_string(inputs.size()) +
             " file(s)" + (scene.in_memory() ? " (held in memory)" : " (streamed in bands)"));
-
-  const VoxelConfig& vc = cfg.voxel;
-  Eigen::Vector2d centre = 0.5 * (scene.min().head<2>() + scene.max().head<2>());
-  std::vector<Frame> frames(size_t(cfg.rotations));
-  for (int r = 0; r < cfg.rotations; ++r) {
-    Frame& f = frames[r];
-    f.index = r;
-    f.deg = 360.0 * r / cfg.rotations;
-    double a = f.deg * M_PI / 180.0;
-    f.c = std::cos(a), f.s = std::sin(a);
-    f.centre = centre;
-    Eigen::Vector2d lo(1e300, 1e300), hi(-1e300, -1e300);
-    for (int k = 0; k < 4; ++k) {
-      double x = (k & 1) ? scene.max().x() : scene.min().x(), y = (k & 2) ? scene.max().y() : scene.min().y(), rx, ry;
-      f.rot(x, y, rx, ry);
-      lo = lo.cwiseMin(Eigen::Vector2d(rx, ry)), hi = hi.cwiseMax(Eigen::Vector2d(rx, ry));
-    }
-    f.tiling = make_tiling(vc, lo, hi);
-  }
-
-  // Row bands: count points per tile row (incl. halo copies) unless everything fits.
-  std::vector<std::vector<std::pair<int, int>>> bands(frames.size());
-  if (scene.in_memory()) {
-    for (auto& f : frames) bands[f.index].push_back({0, f.tiling.ny_tiles});
-  } else {
-    std::vector<std::vector<int64_t>> rows(frames.size());
-    for (auto& f : frames) rows[f.index].assign(size_t(f.tiling.ny_tiles), 0);
-    scene.for_each_chunk([&](const Points& p) {
-      for (auto& f : frames)
-        for (size_t i = 0; i < p.size(); ++i) {
-          double rx, ry;
-          f.rot(p.x[i], p.y[i], rx, ry);
-          int ix, y0, y1;
-          f.tiling.tile_of(rx, ry - f.tiling.halo, ix, y0);
-          f.tiling.tile_of(rx, ry + f.tiling.halo, ix, y1);
-          for (int y = std::max(0, y0); y <= std::min(f.tiling.ny_tiles - 1, y1); ++y) rows[f.index][y]++;
-        }
-    });
+  const Eigen::Vector2d centre = 0.5 * (scene.min().head<2>() + scene.max().head<2>());
+  const std::vector<Frame> frames = make_frames(scene, cfg, centre);
+  const std::vector<Band> bands = plan_bands(scene, frames, cfg, st);
+  st.bands = int(bands.size());
+  std::unique_ptr<BandBuckets> buckets;
+  if (!scene.in_memory()) {
+    buckets = std::make_unique<BandBuckets>(scene, frames, bands, cfg.chunk_points);
     st.passes++;
-    for (auto& f : frames) {
-      int start = 0;
-      int64_t acc = 0;
-      for (int y = 0; y < f.tiling.ny_tiles; ++y) {
-        // halo copies of the x direction add up to (1 + 2 halo / tile)
-        int64_t n = int64_t(double(rows[f.index][y]) * (1.0 + 2.0 * f.tiling.halo / f.tiling.tile_size));
-        if (y > start && acc + n > cfg.max_points_in_memory) {
-          bands[f.index].push_back({start, y});
-          start = y, acc = 0;
-        }
-        acc += n;
-      }
-      bands[f.index].push_back({start, f.tiling.ny_tiles});
-    }
   }
-
-  TileStoreMeta meta;
-  meta.voxel = vc;
-  meta.crs_wkt = scene.crs().wkt;
-  meta.crs_epsg = scene.crs().epsg;
-  meta.class_map = load_class_map(cfg.class_map);
-  meta.config_yaml = config::to_yaml(cfg);
-  meta.sources = inputs;
-  TileStoreWriter writer(output, meta);
+  TileStoreWriter writer(output, store_meta(scene, inputs, cfg));
   st.class_voxels.assign(frames.size(), {0, 0, 0, 0});
-
-  log::Progress progress("prepare", uint64_t(scene.total()) * frames.size());
+  log::Progress progress("prepare", bands.size());
   Points band;
-  for (auto& f : frames) {
-    const Tiling& tl = f.tiling;
-    for (auto [r0, r1] : bands[f.index]) {
-      const double ylo = tl.core_min(0, r0).y() - tl.halo, yhi = tl.core_min(0, r1).y() + tl.halo;
+  for (size_t b = 0; b < bands.size(); ++b) {
+    const Frame& f = frames[size_t(bands[b].frame)];
+    if (buckets) {
+      buckets->read(b, band);
+    } else {
       band.clear();
-      uint64_t seen = 0;
       scene.for_each_chunk([&](const Points& p) {
-        for (size_t i = 0; i < p.size(); ++i) {
-          double rx, ry;
-          f.rot(p.x[i], p.y[i], rx, ry);
-          if (ry < ylo || ry >= yhi) continue;
-          band.x.push_back(rx), band.y.push_back(ry), band.z.push_back(p.z[i]), band.cls.push_back(p.cls[i]);
-          band.rgb.push_back(p.rgb[i]), band.has_rgb.push_back(p.has_rgb[i]), band.gidx.push_back(p.gidx[i]);
-          band.ret.push_back(p.ret[i]);
-        }
-        seen += p.size();
+        for (size_t i = 0; i < p.size(); ++i) take_point(p, i, f, bands[b], band);
       });
-      if (!scene.in_memory()) st.passes++;
-      // Tile membership (core + halo) within the band's rows.
-      const int nxt = tl.nx_tiles, nrows = r1 - r0;
-      std::vector<std::vector<uint32_t>> members(size_t(nxt) * nrows);
-      std::vector<std::vector<uint8_t>> is_core(members.size());
-      for (size_t i = 0; i < band.size(); ++i) {
-        int cx, cy, x0, y0, x1, y1;
-        tl.tile_of(band.x[i], band.y[i], cx, cy);
-        tl.tile_of(band.x[i] - tl.halo, band.y[i] - tl.halo, x0, y0);
-        tl.tile_of(band.x[i] + tl.halo, band.y[i] + tl.halo, x1, y1);
-        for (int iy = std::max(r0, y0); iy <= std::min(r1 - 1, y1); ++iy)
-          for (int ix = std::max(0, x0); ix <= std::min(nxt - 1, x1); ++ix) {
-            size_t k = size_t(iy - r0) * nxt + ix;
-            members[k].push_back(uint32_t(i));
-            is_core[k].push_back(ix == cx && iy == cy);
-          }
-      }
-      // Voxelize tiles in parallel batches, write in order.
-      const size_t T = members.size();
-      const size_t batch = 32;
-      for (size_t b0 = 0; b0 < T; b0 += batch) {
-        size_t b1 = std::min(T, b0 + batch);
-        std::vector<VoxelTile> out(b1 - b0);
-        std::vector<uint8_t> valid(b1 - b0, 0);
-        std::vector<std::array<int64_t, 2>> agree(b1 - b0, {0, 0});
-        std::vector<int64_t> core_pts(b1 - b0, 0);
-#pragma omp parallel for schedule(dynamic, 1)
-        for (long kk = long(b0); kk < long(b1); ++kk) {
-          size_t k = size_t(kk);
-          const int iy = r0 + int(k / nxt), ix = int(k % nxt);
-          const auto& mem = members[k];
-          int64_t ncore = 0;
-          for (uint8_t c : is_core[k]) ncore += c;
-          if (ncore < cfg.min_core_points) continue;
-          const double frac = thin_fraction(cfg, f.index, ix, iy);
-          const uint64_t thin_salt = mix64(uint64_t(cfg.seed) ^ (uint64_t(f.index) << 56));
-          Eigen::Vector2d cm = tl.core_min(ix, iy);
-          std::vector<float> x, y, z;
-          std::vector<uint8_t> cls, core, ret;
-          std::vector<std::array<uint16_t, 3>> rgb;
-          x.reserve(mem.size()), y.reserve(mem.size()), z.reserve(mem.size()), cls.reserve(mem.size());
-          bool colour = false;
-          for (size_t j = 0; j < mem.size(); ++j) {
-            uint32_t i = mem[j];
-            if (frac < 1.0 && unit(mix64(band.gidx[i] ^ thin_salt)) >= frac) continue;
-            x.push_back(float(band.x[i] - cm.x()));
-            y.push_back(float(band.y[i] - cm.y()));
-            z.push_back(band.z[i]);
-            cls.push_back(band.cls[i]);
-            core.push_back(is_core[k][j]);
-            rgb.push_back(band.rgb[i]);
-            ret.push_back(band.ret[i]);
-            colour |= band.has_rgb[i] != 0;
-          }
-          int64_t kept_core = 0;
-          for (uint8_t c : core) kept_core += c;
-          if (kept_core < cfg.min_core_points) continue;
-          TilePoints tp;
-          tp.n = x.size();
-          tp.x = x.data(), tp.y = y.data(), tp.z = z.data(), tp.cls = cls.data();
-          tp.rgb = colour ? rgb.data() : nullptr;
-          tp.rgb_scale = 1.0 / 65535.0;
-          tp.returns = ret.data();
-          std::vector<int32_t> pv;
-          VoxelTile t = voxelize_points(tp, vc, cm, scene.z_ref(), &pv);
-          t.tile_ix = ix, t.tile_iy = iy, t.rotation = f.index, t.rotation_deg = f.deg, t.scene_centre = centre;
-          int64_t tot = 0, ok = 0;
-          for (size_t j = 0; j < pv.size(); ++j) {
-            if (!core[j] || cls[j] >= kNumClasses) continue;
-            ++tot;
-            ok += pv[j] >= 0 && t.labels[size_t(pv[j])] == cls[j];
-          }
-          agree[k - b0] = {tot, ok};
-          core_pts[k - b0] = kept_core;
-          out[k - b0] = std::move(t);
-          valid[k - b0] = 1;
-        }
-        for (size_t k = 0; k < out.size(); ++k) {
-          if (!valid[k]) continue;
-          writer.write(out[k]);
-          st.tiles++;
-          st.voxels += int64_t(out[k].num_voxels());
-          st.tile_points += core_pts[k];
-          st.backproject_total += agree[k][0];
-          st.backproject_agree += agree[k][1];
-          for (size_t v = 0; v < out[k].num_voxels(); ++v) {
-            if (!out[k].in_core(out[k].coords[v][0], out[k].coords[v][1])) continue;
-            uint8_t l = out[k].labels[v];
-            st.class_voxels[f.index][l < kNumClasses ? l : 3]++;
-          }
-        }
-      }
-      progress.add(seen / std::max<size_t>(1, bands[f.index].size()));
     }
+    write_band(band, f, bands[b], centre, scene.z_ref(), cfg, writer, st);
+    progress.add(1);
   }
   progress.finish();
   writer.close();

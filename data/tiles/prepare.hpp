@@ -10,10 +10,18 @@
 // is kept; decisions are hashes of (seed, point index, rotation, tile), so the
 // result is deterministic and independent of chunking and threads.
 //
-// Bounded memory: a first streamed pass counts points per tile row for every
-// rotation; then rows are grouped into bands of at most max_points_in_memory
-// points (incl. halo copies) and each band is produced by streaming the
-// inputs again, so memory is O(band), not O(scene).
+// Bounded memory: when the scene does not fit in max_points_in_memory, a
+// streamed pass counts points per tile row for every rotation; rows are grouped
+// into bands of at most max_points_in_memory points (incl. halo copies); ONE
+// more streamed pass writes every point, rotated, to a scratch file per band
+// it belongs to (under TMPDIR, removed at the end), and each band is then
+// produced from its own file. Memory is O(band), not O(scene), and the inputs
+// are decoded 3 times (scan, count, bucket) whatever rotations x bands; the
+// tiles are the same, in the same order, as when everything is in memory.
+//
+// Shards: shard_inputs() cuts the input list into N contiguous runs balanced by
+// point count (from the headers), so N jobs write N stores (terraseg-prepare
+// --shard I/N); each shard is a scene of its own.
 #pragma once
 #include <array>
 #include <cstdint>
@@ -64,7 +72,8 @@ struct PrepareStats {
   int64_t input_points = 0;   // points in the inputs
   int64_t tile_points = 0;    // core point assignments voxelized (over all rotations, after thinning)
   int64_t tiles = 0, voxels = 0;
-  int passes = 0;             // streamed passes over the inputs (counting pass + bands)
+  int passes = 0;             // passes over the inputs (scan; when streamed also count and bucket)
+  int bands = 0;              // (rotation, row band) groups produced
   // Per rotation: core voxels (halo copies excluded) per label 0 ground, 1 building, 2 tree, 3 ignored.
   std::vector<std::array<int64_t, 4>> class_voxels;
   // Back-projection check over core points with a mapped class: voxel label == point label.
@@ -72,6 +81,11 @@ struct PrepareStats {
   double seconds = 0;
   double agreement() const { return backproject_total ? double(backproject_agree) / backproject_total : 0.0; }
 };
+
+// The inputs of shard `index` of `count`: a contiguous run of the list, the
+// runs balanced by the headers' point counts (each file goes to the shard that
+// holds its middle point). Error when the shard gets no file.
+std::vector<std::string> shard_inputs(const std::vector<std::string>& inputs, int index, int count);
 
 PrepareStats prepare_tiles(const std::vector<std::string>& inputs, const std::string& output,
                            const PrepareConfig& cfg);

@@ -83,6 +83,9 @@ int main(int argc, char** argv) {
     if (s.stopped_early)
       log::info("stopped after epoch " + std::to_string(s.history.empty() ? 0 : s.history.back().epoch) +
                 " (stop_after); continue with --resume");
+    log::info("tile loader: peak " + std::to_string(s.loader_peak_bytes) + " bytes resident (bound data.max_resident_mb " +
+              std::to_string(cfg.data.max_resident_mb) + " MiB = " +
+              std::to_string(static_cast<long long>(cfg.data.max_resident_mb * 1048576.0)) + " bytes)");
     log::info("best epoch " + std::to_string(s.best_epoch) + " (score " + std::to_string(s.best_score) + "): " +
               output + "/best");
     return 0;

@@ -1,6 +1,7 @@
 #include <H5Cpp.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -192,16 +193,59 @@ TEST(Tiles, StreamedBandsGiveTheSameTilesAsInMemory) {
   cfg.chunk_points = 5000;
   PrepareStats b = prepare_tiles({dir.file("in.las")}, dir.file("b.h5"), cfg);
   EXPECT_EQ(a.passes, 1);
-  EXPECT_GT(b.passes, 3);
+  EXPECT_EQ(b.passes, 3);  // scan, count, bucket: not rotations x bands
+  EXPECT_GT(b.bands, 2 * cfg.rotations);
   EXPECT_EQ(a.tiles, b.tiles);
   EXPECT_EQ(a.voxels, b.voxels);
   TileStoreReader ra(dir.file("a.h5")), rb(dir.file("b.h5"));
   ASSERT_EQ(ra.size(), rb.size());
   for (size_t i = 0; i < ra.size(); ++i) {
     VoxelTile ta = ra.read(i), tb = rb.read(i);
+    EXPECT_EQ(ta.tile_ix, tb.tile_ix);
+    EXPECT_EQ(ta.tile_iy, tb.tile_iy);
+    EXPECT_EQ(ta.rotation, tb.rotation);
     EXPECT_EQ(ta.coords, tb.coords);
     EXPECT_EQ(ta.labels, tb.labels);
+    EXPECT_EQ(ta.features, tb.features);
+    EXPECT_EQ(ta.point_count, tb.point_count);
   }
+  // More rotations cost no more passes over the inputs.
+  cfg.rotations = 4;
+  EXPECT_EQ(prepare_tiles({dir.file("in.las")}, dir.file("c.h5"), cfg).passes, 3);
+}
+
+TEST(Tiles, PrepareShardsSplitTheInputsByPoints) {
+  test::TempDir dir;
+  std::vector<std::string> inputs;
+  std::vector<int64_t> sizes;
+  for (uint32_t k = 0; k < 5; ++k) {
+    PointCloud c = make_scene(10 + k, 30.0 + 10.0 * k);
+    inputs.push_back(dir.file("in" + std::to_string(k) + ".las"));
+    write_cloud(c, inputs.back());
+    sizes.push_back(int64_t(c.size()));
+  }
+  std::vector<std::string> all;
+  std::vector<int64_t> shard_points;
+  for (int i = 0; i < 2; ++i) {
+    auto part = shard_inputs(inputs, i, 2);
+    int64_t pts = 0;
+    for (const auto& p : part) {
+      all.push_back(p);
+      pts += sizes[size_t(std::find(inputs.begin(), inputs.end(), p) - inputs.begin())];
+    }
+    shard_points.push_back(pts);
+  }
+  EXPECT_EQ(all, inputs);  // contiguous runs covering every input once, in order
+  EXPECT_LE(std::abs(shard_points[0] - shard_points[1]), *std::max_element(sizes.begin(), sizes.end()));
+  auto r = test::run_binary("terraseg-prepare", {"--quiet", "--set", "rotations=1", "--shard", "1/2", "--output",
+                                                 dir.file("s1.h5"), inputs[0], inputs[1], inputs[2], inputs[3],
+                                                 inputs[4]});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(TileStoreReader(dir.file("s1.h5")).meta().sources, shard_inputs(inputs, 1, 2));
+  auto bad = test::run_binary("terraseg-prepare", {"--shard", "2/2", "--output", dir.file("x.h5"), inputs[0]});
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.err.find("--shard"), std::string::npos) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("x.h5")));
 }
 
 TEST(Tiles, ThinningIsSeededAndThins) {
