@@ -16,6 +16,7 @@
 #include "data/core/atomic_file.hpp"
 #include "data/core/error.hpp"
 #include "data/io/io.hpp"
+#include "data/io/las_transcode.hpp"
 #include "data/core/log.hpp"
 
 namespace terraseg {
@@ -85,6 +86,18 @@ uint8_t code_of(uint8_t cls, const ClassMap& m) {
   }
 }
 
+// Sets the classification of n records (the first is point `first`):
+// formats 0-5 the low 5 bits of byte 15 (flags kept), formats 6-10 byte 16.
+void patch_classes(uint8_t* recs, size_t n, uint64_t first, int fmt, size_t rec_len, const LabelStore& store,
+                   const ClassMap& map) {
+  const size_t cls_off = fmt >= 6 ? 16 : 15;
+  for (size_t j = 0; j < n; ++j) {
+    uint8_t& c = recs[j * rec_len + cls_off];
+    const uint8_t code = code_of(store.label(first + j), map);
+    c = fmt >= 6 ? code : static_cast<uint8_t>((c & 0xE0) | (code & 0x1F));
+  }
+}
+
 template <class T>
 T get(const std::vector<uint8_t>& h, size_t off) {
   T v;
@@ -147,11 +160,7 @@ bool patch_las(const std::string& input, const std::string& output, const LabelS
   while (i < count) {
     const size_t k = static_cast<size_t>(std::min<uint64_t>(per, count - i));
     if (std::fread(buf.data(), rec_len, k, in) != k) throw Error(input, "file ended early");
-    for (size_t j = 0; j < k; ++j) {
-      uint8_t& c = buf[j * rec_len + cls_off];
-      const uint8_t code = code_of(store.label(i + j), map);
-      c = fmt >= 6 ? code : static_cast<uint8_t>((c & 0xE0) | (code & 0x1F));
-    }
+    patch_classes(buf.data(), k, i, fmt, rec_len, store, map);
     if (std::fwrite(buf.data(), rec_len, k, out) != k) throw Error(output, "write failed (disk full?)");
     i += k;
   }
@@ -198,17 +207,38 @@ void rewrite(const std::string& input, const std::string& output, const LabelSto
   writer->close();
 }
 
+// LAZ in or out: the records are decoded, patched and re-encoded (or
+// written plain); header, VLRs, EVLRs and every other field stay as they were.
+bool transcode_las(const std::string& input, const std::string& output, const LabelStore& store, const ClassMap& map) {
+  int fmt = -1;
+  size_t rec_len = 0;
+  {
+    las::RecordReader r(input);
+    if (r.count() != store.size() || r.record_length() < 17) return false;
+    fmt = r.point_format();
+    rec_len = r.record_length();
+  }
+  las::transcode(input, output, [&](uint8_t* recs, size_t n, uint64_t first) {
+    patch_classes(recs, n, first, fmt, rec_len, store, map);
+  });
+  return true;
+}
+
 }  // namespace
 
 bool write_labelled(const std::string& input, const std::string& output, const LabelStore& store,
                     const ClassMap& map) {
-  const bool las_in = detect_format(input) == FileFormat::las;
+  const FileFormat in = detect_format(input);
   const std::string oe = lower_ext(output);
-  if (las_in && oe == ".las" && !store.with_probs()) {
+  const bool las_out = oe == ".las" || oe == ".laz";
+  if (in == FileFormat::las && oe == ".las" && !store.with_probs()) {
     if (patch_las(input, output, store, map)) return true;
     log::info(input + ": LAS layout not handled by the byte-patch path; rewriting through the writer");
+  } else if ((in == FileFormat::las || in == FileFormat::laz) && las_out && !store.with_probs()) {
+    if (transcode_las(input, output, store, map)) return true;
+    log::info(input + ": LAS layout not handled by the record path; rewriting through the writer");
   }
-  if (oe != ".las" && oe != ".ply") throw Error(output, "output must end in .las or .ply");
+  if (!las_out && oe != ".ply") throw Error(output, "output must end in .las, .laz or .ply");
   rewrite(input, output, store, map);
   return false;
 }

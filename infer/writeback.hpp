@@ -12,6 +12,9 @@
 //     classification field of each record is patched (formats 0-5: the low 5
 //     bits of byte 15, flags kept; formats 6-10: byte 16). Every other field
 //     is unchanged by construction.
+//   * LAZ in and/or out (LAS or LAZ, no probabilities): the same patch on
+//     the decoded records, re-encoded when the output ends in .laz
+//     (las::transcode): header, VLRs, EVLRs and every other record field kept.
 //   * otherwise (PLY, LAS <-> PLY, probabilities requested): the input is
 //     streamed through the reader and rewritten by the writer with the
 //     classification column set (and prob_ground/prob_building/prob_tree

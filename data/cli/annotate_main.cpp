@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
   std::string in, out;
   bool from_cls = false, explain = false;
   app.add_option("--input", in, "input cloud (LAS/PLY)");
-  app.add_option("--output", out, "output cloud (.las or .ply)");
+  app.add_option("--output", out, "output cloud (.las, .laz or .ply)");
   app.add_flag("--ground-from-classification", from_cls,
                "take ground from the input's classification (same as --set ground.source=classification)");
   app.add_flag("--explain", explain,

@@ -26,7 +26,7 @@ int main(int argc, char** argv) {
   std::string in, out, bbox, polygon, half, split_at, report;
   bool outliers = false;
   app.add_option("--input", in, "input cloud (LAS/PLY)");
-  app.add_option("--output", out, "output cloud (.las or .ply)");
+  app.add_option("--output", out, "output cloud (.las, .laz or .ply)");
   app.add_option("--bbox", bbox, "keep xmin,ymin,xmax,ymax (world coordinates of the file, inclusive)");
   app.add_option("--polygon", polygon, "keep points inside this polygon file (text 'x y' lines or GeoJSON-like)");
   app.add_option("--half", half, "keep one half: west (x < s), east (x >= s), south (y < s), north (y >= s)");

@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
   app.name("terraseg-info");
   std::string file;
   bool json = false, quiet = false;
-  app.add_option("file", file, "LAS or PLY file")->required();
+  app.add_option("file", file, "LAS, LAZ or PLY file")->required();
   app.add_flag("--json", json, "machine-readable JSON on stdout");
   app.add_flag("--quiet,-q", quiet, "no progress on stderr");
   int rc = cli::parse(app, argc, argv);

@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
   cli::add_common(app, common);
   std::string mesh_path, points_path, prefix, output, truth_path;
   app.add_option("mesh", mesh_path, "the mesh the points were sampled from")->required();
-  app.add_option("points", points_path, "labelled points (.las/.ply, classification = ASPRS codes)")->required();
+  app.add_option("points", points_path, "labelled points (.las/.laz/.ply, classification = ASPRS codes)")->required();
   app.add_option("prefix", prefix, "output prefix (PREFIX_<class>.obj, PREFIX.ply or PREFIX.obj, PREFIX_areas.json)")
       ->required();
   app.add_option("--output", output, "per_class, ply or obj_groups (overrides the config)");

@@ -1,6 +1,6 @@
 // terraseg-mesh-sample MESH OUT: samples a mesh (OBJ+MTL, PLY with faces,
 // glTF/GLB with Draco or quantized attributes, b3dm, tileset.json) to a point
-// cloud (.las or .ply) at a target density, with colours from the textures or
+// cloud (.las, .laz or .ply) at a target density, with colours from the textures or
 // vertex colours, face normals (extra dims normal_x/y/z) and the face index of
 // every point (extra dim face_index, for terraseg-mesh-label).
 // Options: configs/mesh-sample.yaml (MeshSampleConfig), --set key=value.
@@ -24,7 +24,7 @@ int main(int argc, char** argv) {
   double density = 0;
   std::string method;
   app.add_option("mesh", in, "input mesh (OBJ, PLY with faces, glTF, GLB, b3dm, tileset.json)")->required();
-  app.add_option("output", out, "output point cloud (.las or .ply)")->required();
+  app.add_option("output", out, "output point cloud (.las, .laz or .ply)")->required();
   app.add_option("--density", density, "points per square metre (overrides the config)");
   app.add_option("--method", method, "uniform or poisson (overrides the config)");
   int rc = cli::parse(app, argc, argv);

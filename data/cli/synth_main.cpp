@@ -15,7 +15,7 @@ int main(int argc, char** argv) {
     std::string output, mesh, style;
     int64_t seed = -1, points = -1;
     double size_m = -1;
-    app.add_option("--output,-o", output, "output point cloud (.las or .ply)");
+    app.add_option("--output,-o", output, "output point cloud (.las, .laz or .ply)");
     app.add_option("--seed", seed, "random seed (overrides the config's seed)");
     app.add_option("--style", style, "uav or aircraft (overrides the config's style)");
     app.add_option("--size-m", size_m, "scene side in metres (overrides size_m)");

@@ -1,1 +1,1 @@
-terraseg_library(NAME io DEPS terraseg_core)
+terraseg_library(NAME io DEPS terraseg_core OpenMP::OpenMP_CXX)

@@ -56,11 +56,6 @@ FileFormat by_extension(const std::string& path) {
   if (e == ".json") return FileFormat::tileset;
   return FileFormat::unknown;
 }
-[[noreturn]] void laz_error(const std::string& path) {
-  throw Error(path,
-              "LAZ-compressed point data is not supported; decompress it first, e.g. "
-              "`laszip -i FILE.laz -o FILE.las` or `pdal translate FILE.laz FILE.las`");
-}
 }  // namespace
 
 FileFormat detect_format(const std::string& path) {
@@ -121,8 +116,7 @@ void check_exists(const std::string& path) {
 std::unique_ptr<PointReader> open_reader(const std::string& path) {
   check_exists(path);
   const FileFormat f = detect_format(path);
-  if (f == FileFormat::las) return las::open_las_reader(path);
-  if (f == FileFormat::laz) laz_error(path);
+  if (f == FileFormat::las || f == FileFormat::laz) return las::open_las_reader(path);
   if (is_mesh_input(f, path)) return mesh_handlers_for(path).open(path);
   if (f == FileFormat::ply) return ply::open_ply_reader(path, true);
   unknown_format(path);
@@ -132,10 +126,8 @@ PointCloud read_cloud(const std::string& path, const ReadOptions& opt) {
   check_exists(path);
   const FileFormat f = detect_format(path);
   PointCloud c;
-  if (f == FileFormat::las)
+  if (f == FileFormat::las || f == FileFormat::laz)
     c = las::read_las(path);
-  else if (f == FileFormat::laz)
-    laz_error(path);
   else if (is_mesh_input(f, path))  // sampled with the process-wide options (--mesh-config)
     c = mesh_handlers_for(path).read(path);
   else if (f == FileFormat::ply)
@@ -149,10 +141,9 @@ PointCloud read_cloud(const std::string& path, const ReadOptions& opt) {
 std::unique_ptr<PointWriter> open_writer(const std::string& path, const PointCloud& prototype,
                                          const WriteOptions& opt) {
   const std::string e = ext_of(path);
-  if (e == ".las") return las::open_las_writer(path, prototype, opt);
+  if (e == ".las" || e == ".laz") return las::open_las_writer(path, prototype, opt);
   if (e == ".ply") return ply::open_ply_writer(path, prototype, opt, -1);
-  if (e == ".laz") throw Error(path, "writing LAZ is not supported; write .las (and compress with laszip if needed)");
-  throw Error(path, "cannot write '" + e + "' point files (use .las or .ply)");
+  throw Error(path, "cannot write '" + e + "' point files (use .las, .laz or .ply)");
 }
 
 void write_cloud(const PointCloud& cloud, const std::string& path, const WriteOptions& opt) {

@@ -1,11 +1,15 @@
-// Point-cloud I/O: LAS 1.2-1.4 (formats 0-3, 6-8) and PLY (ASCII, binary
-// little/big endian), whole-file and streamed in chunks. Meshes (OBJ, glTF,
+// Point-cloud I/O: LAS 1.0-1.4 and LAZ (formats 0-3, 6-8; LAZ decoded and
+// encoded by data/io/laz_*, COPC read as ordinary LAZ) and PLY (ASCII,
+// binary little/big endian), whole-file and streamed in chunks. Writers pick
+// the format from the output name: .las, .laz or .ply. Meshes (OBJ, glTF,
 // GLB, b3dm, tileset.json, PLY with faces) are sampled to points through
 // data/mesh/mesh_sample.hpp when a binary enables mesh inputs (below).
 //
 // Errors are terraseg::Error with the file name: truncated files, wrong
 // signatures, counts the file size contradicts, unsupported point formats,
-// LAZ (refused, with how to decompress), NaN coordinates, zero points.
+// corrupt LAZ (truncated, chunk table past the end, chunks that do not
+// decode, unknown compressor or version, point count mismatch), NaN
+// coordinates, zero points.
 // Writers write to a temporary name and rename on close (AtomicFile).
 #pragma once
 #include <cstdint>
@@ -81,6 +85,7 @@ struct WriteOptions {
   uint8_t las_version_minor = 4;
   int las_point_format = -1;  // -1: choose from the columns present (6, 7 with RGB, 8 with NIR)
   double las_scale = 0.001;   // used when cloud.las is not valid
+  uint32_t laz_chunk_size = 50000;  // points per LAZ chunk (.laz outputs)
   // PLY
   bool ply_binary = true;
   bool ply_double = true;     // x/y/z as double (world coordinates)
@@ -103,7 +108,7 @@ class PointWriter {
 std::unique_ptr<PointWriter> open_writer(const std::string& path, const PointCloud& prototype,
                                          const WriteOptions& opt = {});
 
-// Whole-cloud write (format from the extension: .las or .ply).
+// Whole-cloud write (format from the extension: .las, .laz or .ply).
 void write_cloud(const PointCloud& cloud, const std::string& path, const WriteOptions& opt = {});
 
 // Converts a cloud's x/y/z from feet to metres in place (and its CRS units).

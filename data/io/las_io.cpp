@@ -15,6 +15,8 @@
 #include "data/core/atomic_file.hpp"
 #include "data/core/error.hpp"
 #include "data/core/log.hpp"
+#include "data/io/laz_reader.hpp"
+#include "data/io/laz_writer.hpp"
 
 namespace terraseg::las {
 namespace {
@@ -46,9 +48,6 @@ std::string lower(std::string s) {
 }
 
 constexpr int kExtraTypeSize[11] = {0, 1, 1, 2, 2, 4, 4, 8, 8, 4, 8};
-const char* kLazHelp =
-    "LAZ-compressed point data is not supported; decompress it first, e.g. "
-    "`laszip -i FILE.laz -o FILE.las` or `pdal translate FILE.laz FILE.las`";
 
 double read_typed(const uint8_t* p, int type) {
   switch (type) {
@@ -444,7 +443,8 @@ class LasReader final : public PointReader {
   }
   void rewind() override {
     next_ = 0;
-    seek(data_offset_);
+    if (laz_) laz_->rewind();
+    else seek(data_offset_);
   }
   uint64_t count() const { return count_; }
   // Allocates every column of `c` at n points (prototype metadata).
@@ -478,7 +478,9 @@ class LasReader final : public PointReader {
   // Reads the next n records into c at [at, at+n).
   void decode_into(PointCloud& c, size_t at, size_t n) {
     buf_.resize(n * rec_len_);
-    size_t got = std::fread(buf_.data(), 1, buf_.size(), f_);
+    size_t got = buf_.size();
+    if (laz_) laz_->read(buf_.data(), n);
+    else got = std::fread(buf_.data(), 1, buf_.size(), f_);
     if (got != buf_.size())
       throw Error(path_, "file is truncated: point " + std::to_string(next_ + got / rec_len_) + " of " +
                              std::to_string(count_) + " is missing");
@@ -559,6 +561,7 @@ class LasReader final : public PointReader {
     L.creation_year = ld<uint16_t>(h + 92);
     const uint16_t header_size = ld<uint16_t>(h + 94);
     data_offset_ = ld<uint32_t>(h + 96);
+    first_record_ = data_offset_;
     const uint32_t nvlr = ld<uint32_t>(h + 100);
     const uint8_t raw_fmt = h[104];
     rec_len_ = ld<uint16_t>(h + 105);
@@ -597,6 +600,7 @@ class LasReader final : public PointReader {
 
     // VLRs.
     bool laszip = false;
+    std::vector<uint8_t> laszip_vlr;
     std::vector<uint8_t> extra_vlr;
     bool have_extra = false;
     uint64_t pos = header_size;
@@ -616,8 +620,9 @@ class LasReader final : public PointReader {
       v.data.resize(len);
       if (len) read_at(pos + 54, v.data.data(), len, "VLR");
       pos += 54 + len;
-      if (v.user_id == "laszip encoded") {
+      if (v.user_id == laz::kLaszipUserId) {
         laszip = true;
+        laszip_vlr = v.data;
         continue;
       }
       if (v.user_id == "LASF_Spec" && v.record_id == 4) {
@@ -627,8 +632,9 @@ class LasReader final : public PointReader {
       }
       L.vlrs.push_back(std::move(v));
     }
-    if ((raw_fmt & 0xC0) || laszip) throw Error(path_, kLazHelp);
-    const int fmt = raw_fmt;
+    if ((raw_fmt & 0xC0) && !laszip)
+      throw Error(path_, "LAZ: compressed point format " + std::to_string(raw_fmt & 0x3F) + " without a laszip VLR");
+    const int fmt = raw_fmt & 0x3F;
     if (fmt == 4 || fmt == 5 || fmt == 9 || fmt == 10)
       throw Error(path_, "unsupported point format " + std::to_string(fmt) +
                              " (waveform formats are not supported; supported: 0-3, 6-8)");
@@ -671,7 +677,11 @@ class LasReader final : public PointReader {
         L.vlrs.push_back(std::move(v));
       }
     }
-    if (count > (data_end - data_offset_) / rec_len_)
+    if (laszip) {
+      const laz::LaszipVlr v = laz::parse_laszip_vlr(laszip_vlr, fmt, static_cast<int>(rec_len_), path_);
+      laz_ = std::make_unique<laz::LazRecordReader>(f_, path_, fsize_, data_offset_, count, v);
+      first_record_ = laz_->first_record_offset();
+    } else if (count > (data_end - data_offset_) / rec_len_)
       throw Error(path_, "header says " + std::to_string(count) + " points of " + std::to_string(rec_len_) +
                              " bytes, but the file holds only " + std::to_string(data_end - data_offset_) +
                              " bytes of point data (truncated file or wrong point count)");
@@ -690,7 +700,7 @@ class LasReader final : public PointReader {
     int64_t first[3] = {0, 0, 0};
     if (count_ > 0) {
       uint8_t p[12];
-      read_at(data_offset_, p, 12, "first point");
+      read_at(first_record_, p, 12, "first point");
       for (int a = 0; a < 3; ++a) first[a] = ld<int32_t>(p + 4 * a);
     }
     for (int a = 0; a < 3; ++a) {
@@ -708,7 +718,7 @@ class LasReader final : public PointReader {
       hdr_.prototype.origin[a] = L.offset[a] + L.scale[a] * static_cast<double>(o_[a]);
     }
 
-    hdr_.format = FileFormat::las;
+    hdr_.format = laz_ ? FileFormat::laz : FileFormat::las;
     hdr_.point_count = count_;
     hdr_.version = std::to_string(L.version_major) + "." + std::to_string(L.version_minor);
     hdr_.point_format = fmt;
@@ -722,11 +732,13 @@ class LasReader final : public PointReader {
     hdr_.has_intensity = true;
     hdr_.has_gps_time = lay_.gps >= 0;
     for (const auto& e : hdr_.prototype.extra) hdr_.extra_names.push_back(e.name);
-    seek(data_offset_);
+    if (!laz_) seek(data_offset_);
   }
 
   std::string path_;
   std::FILE* f_ = nullptr;
+  std::unique_ptr<laz::LazRecordReader> laz_;  // LAZ: records decoded chunk by chunk
+  uint64_t first_record_ = 0;
   uint64_t fsize_ = 0, data_offset_ = 0, count_ = 0, next_ = 0;
   size_t rec_len_ = 0;
   Layout lay_;
@@ -870,6 +882,16 @@ class LasWriter final : public PointWriter {
       v.extended = as_evlr;
       (as_evlr ? evlrs_ : vlrs_).push_back(std::move(v));
     }
+    const std::string lp = lower(path);
+    if (lp.size() >= 4 && lp.compare(lp.size() - 4, 4, ".laz") == 0) {  // LAZ: records go to the chunk encoder
+      laz_ = std::make_unique<laz::LazRecordWriter>(fmt, rec_len_, opt.laz_chunk_size);
+      LasVlr z;
+      z.user_id = laz::kLaszipUserId;
+      z.record_id = laz::kLaszipRecordId;
+      z.description = "terraseg LAZ";
+      z.data = laz::serialize_laszip_vlr(laz_->vlr());
+      vlrs_.push_back(std::move(z));
+    }
     header_size_ = minor_ >= 4 ? 375 : minor_ == 3 ? 235 : 227;
     uint64_t off = header_size_;
     for (const auto& v : vlrs_) off += 54 + v.data.size();
@@ -972,7 +994,8 @@ class LasWriter final : public PointWriter {
           eo += kExtraTypeSize[e.type];
         }
       }
-      put(buf_.data(), buf_.size());
+      if (laz_) laz_->write(buf_.data(), b1 - b0, sink());
+      else put(buf_.data(), buf_.size());
     }
     count_ += n;
   }
@@ -982,6 +1005,14 @@ class LasWriter final : public PointWriter {
     if (!inited_) init(pending_);
     if (!f_) throw Error(path_, "writer already failed");
     uint64_t pos = data_offset_ + count_ * rec_len_;
+    if (laz_) {
+      uint8_t table[8];
+      st(table, data_offset_ + laz_->finish(sink()));
+      pos = data_offset_ + laz_->bytes();
+      if (fseeko(f_, data_offset_, SEEK_SET) != 0) fail("cannot seek");
+      put(table, 8);
+      if (fseeko(f_, 0, SEEK_END) != 0) fail("cannot seek");
+    }
     evlr_start_ = evlrs_.empty() ? 0 : pos;
     for (const auto& v : evlrs_) {
       uint8_t eh[60] = {0};
@@ -1011,6 +1042,9 @@ class LasWriter final : public PointWriter {
   void put(const void* d, size_t n) {
     if (std::fwrite(d, 1, n, f_) != n) fail("write failed");
   }
+  laz::LazRecordWriter::Sink sink() {
+    return [this](const uint8_t* d, size_t n) { put(d, n); };
+  }
   std::vector<uint8_t> build_header() const {
     std::vector<uint8_t> h(header_size_, 0);
     uint8_t* p = h.data();
@@ -1027,7 +1061,7 @@ class LasWriter final : public PointWriter {
     st(p + 94, header_size_);
     st(p + 96, data_offset_);
     st(p + 100, static_cast<uint32_t>(vlrs_.size()));
-    p[104] = static_cast<uint8_t>(lay_.fmt);
+    p[104] = static_cast<uint8_t>(lay_.fmt | (laz_ ? 0x80 : 0));
     st(p + 105, static_cast<uint16_t>(rec_len_));
     bool legacy_ok = count_ <= 0xFFFFFFFFull && lay_.fmt < 6;
     st(p + 107, legacy_ok ? static_cast<uint32_t>(count_) : uint32_t(0));
@@ -1078,6 +1112,7 @@ class LasWriter final : public PointWriter {
   int32_t imax_[3] = {std::numeric_limits<int32_t>::min(), std::numeric_limits<int32_t>::min(),
                       std::numeric_limits<int32_t>::min()};
   std::vector<uint8_t> buf_;
+  std::unique_ptr<laz::LazRecordWriter> laz_;  // .laz output
   bool closed_ = false;
 };
 

@@ -1,5 +1,8 @@
-// LAS 1.0-1.4 reader and 1.2-1.4 writer (point formats 0-3 and 6-8), used
+// LAS/LAZ 1.0-1.4 reader and 1.2-1.4 writer (point formats 0-3 and 6-8), used
 // through data/io.hpp. Exposed here for tests, fuzzers and the info tool.
+// LAZ (laszip VLR present) is decoded chunk by chunk by laz::LazRecordReader
+// (data/io/laz_reader.hpp); an output name ending in .laz is encoded by
+// laz::LazRecordWriter (WriteOptions::laz_chunk_size points per chunk).
 //
 // Reader: header, VLRs/EVLRs (kept in cloud.las.vlrs except the extra-bytes
 // and LASzip records), CRS from the WKT record (LASF_Projection 2112) or the

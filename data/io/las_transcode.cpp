@@ -9,8 +9,8 @@
 #include <cstring>
 #include <memory>
 
-#include "data/atomic_file.hpp"
-#include "data/error.hpp"
+#include "data/core/atomic_file.hpp"
+#include "data/core/error.hpp"
 #include "data/io/laz_reader.hpp"
 #include "data/io/laz_writer.hpp"
 

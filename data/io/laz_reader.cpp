@@ -6,7 +6,7 @@
 #include <cerrno>
 #include <cstring>
 
-#include "data/error.hpp"
+#include "data/core/error.hpp"
 
 namespace terraseg::laz {
 namespace {

@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <cstring>
 
-#include "data/error.hpp"
+#include "data/core/error.hpp"
 #include "data/io/laz_arith.hpp"
 #include "data/io/laz_integer.hpp"
 
@@ -219,6 +219,9 @@ ChunkTable read_chunk_table(std::FILE* f, const std::string& path, uint64_t file
     pos += t.bytes[i];
     total += t.points[i];
   }
+  if (pos != table_end)
+    throw Error(path, "LAZ: the chunk sizes add up to " + std::to_string(pos - data_offset - 8) + " bytes, but the chunks fill " +
+                          std::to_string(table_end - data_offset - 8) + " (corrupt chunk table)");
   if (total != count)
     throw Error(path, "LAZ: point count mismatch: the header says " + std::to_string(count) +
                           " points, the chunk table holds " + std::to_string(total));

@@ -20,10 +20,10 @@ int main(int argc, char** argv) {
     cli::CommonOptions common;
     cli::add_common(app, common);
     fusion::FuseFiles f;
-    app.add_option("--uav", f.uav, "UAV point cloud (LAS or PLY, with CRS or georef.uav_offset)");
-    app.add_option("--city", f.city, "city point cloud (LAS or PLY); its CRS is the target CRS by default");
-    app.add_option("--output,-o", f.output, "fused point cloud (.las or .ply) with a source_id extra field");
-    app.add_option("--uav-out", f.uav_out, "corrected UAV cloud, input point order (.las or .ply)");
+    app.add_option("--uav", f.uav, "UAV point cloud (LAS, LAZ or PLY, with CRS or georef.uav_offset)");
+    app.add_option("--city", f.city, "city point cloud (LAS, LAZ or PLY); its CRS is the target CRS by default");
+    app.add_option("--output,-o", f.output, "fused point cloud (.las, .laz or .ply) with a source_id extra field");
+    app.add_option("--uav-out", f.uav_out, "corrected UAV cloud, input point order (.las, .laz or .ply)");
     app.add_option("--report", f.report, "JSON report: every step's transform, fitness, RMSE, seam-gap statistics");
     app.add_option("--heatmap", f.heatmap, "PNG seam-gap heat map: rigid pipeline | after the non-rigid step (blue: UAV ground below city ground, red: above, +-0.5 m)");
     int rc = cli::parse(app, argc, argv);
@@ -38,8 +38,9 @@ int main(int argc, char** argv) {
       std::string ext = p.size() >= 4 ? p.substr(p.size() - 4) : "";
       for (auto& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
       if (ext == ".las") ff = FileFormat::las;
+      if (ext == ".laz") ff = FileFormat::laz;
       if (ext == ".ply") ff = FileFormat::ply;
-      if (ff == FileFormat::unknown) throw Error(p, std::string(what) + " must end in .las or .ply");
+      if (ff == FileFormat::unknown) throw Error(p, std::string(what) + " must end in .las, .laz or .ply");
     };
     check_out(f.output, "--output");
     check_out(f.uav_out, "--uav-out");

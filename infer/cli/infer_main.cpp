@@ -20,8 +20,8 @@ int main(int argc, char** argv) {
     app.name("terraseg-infer");
     std::string input, output, checkpoint;
     bool report_json = false;
-    app.add_option("--input,-i", input, "input point cloud (.las or .ply)");
-    app.add_option("--output,-o", output, "output point cloud (.las or .ply)");
+    app.add_option("--input,-i", input, "input point cloud (.las, .laz or .ply)");
+    app.add_option("--output,-o", output, "output point cloud (.las, .laz or .ply)");
     app.add_option("--checkpoint,-c", checkpoint,
                    "checkpoint folder (default: $TERRASEG_MODELS/default or <bin>/../../models/default)");
     bool probs = false;

@@ -156,7 +156,9 @@ const std::vector<std::pair<const char*, std::vector<int>>> kPresent = {
 TEST(Info, EveryRealFileMatchesCountsAndHistograms) {
   TERRASEG_REQUIRE_REAL_DATA();
   const std::string dir = real_data_dir();
-  std::vector<std::string> files = files_with_ext(dir, ".las");
+  std::vector<std::string> files;  // laz/ (the LAZ conformance corpus) is checked in test_laz
+  for (const auto& p : files_with_ext(dir, ".las"))
+    if (p.find("/laz/") == std::string::npos) files.push_back(p);
   for (const auto& p : files_with_ext(dir, ".ply")) files.push_back(p);
   std::set<std::string> expected_files;
   for (const auto& e : kExpected) expected_files.insert(e.file);
@@ -224,10 +226,14 @@ TEST(Info, HumanTextReportsFeet) {
   EXPECT_NE(r.out.find("las 1.2, point format 3"), std::string::npos) << r.out;
 }
 
-TEST(Info, LazAndBadFilesExitNonZeroWithOneLine) {
+TEST(Info, BadFilesAndCorruptLazExitNonZeroWithOneLine) {
   TempDir t;
   std::vector<std::string> bad;
-  if (!real_data_dir().empty()) bad.push_back(real_file("laz/77050_627755.laz"));
+  if (!real_data_dir().empty()) {  // a LAZ cut short
+    const std::string z = slurp_file(real_file("laz/77050_627755.laz"));
+    spit_file(t.file("cut.laz"), z.substr(0, z.size() / 2));
+    bad.push_back(t.file("cut.laz"));
+  }
   PointCloud c = make_cloud(50, 3);
   write_cloud(c, t.file("good.las"));
   std::string good = slurp_file(t.file("good.las"));
@@ -247,7 +253,7 @@ TEST(Info, LazAndBadFilesExitNonZeroWithOneLine) {
     std::string e = r.err;
     while (!e.empty() && e.back() == '\n') e.pop_back();
     EXPECT_EQ(e.find('\n'), std::string::npos) << "more than one line: " << r.err;
-    if (f.find(".laz") != std::string::npos) EXPECT_NE(r.err.find("laszip"), std::string::npos);
+    if (f.find(".laz") != std::string::npos) EXPECT_NE(r.err.find("LAZ"), std::string::npos) << r.err;
   }
   // Zero points: reported as 0, exit non-zero.
   write_cloud(c.empty_like(), t.file("zero.las"));

@@ -13,7 +13,14 @@ using namespace terraseg;
 using namespace terraseg::test;
 
 namespace {
-std::vector<std::string> real_las_files() { return files_with_ext(real_data_dir(), ".las"); }
+// The survey files; laz/ holds the LAZ conformance corpus (other libraries'
+// test files: zero-point files, 1e-6 scales), checked record by record in test_laz.
+std::vector<std::string> real_las_files() {
+  std::vector<std::string> out;
+  for (const auto& f : files_with_ext(real_data_dir(), ".las"))
+    if (f.find("/laz/") == std::string::npos) out.push_back(f);
+  return out;
+}
 }  // namespace
 
 TEST(IoRoundTrip, LasToLasKeepsPointRecordsExactly) {

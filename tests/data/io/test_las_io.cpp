@@ -365,27 +365,31 @@ TEST(LasIo, BadInputsGiveOneLineErrors) {
     std::string m = one_line_error(variant("compressed.las", s));
     EXPECT_NE(m.find("LAZ"), std::string::npos) << m;
     EXPECT_NE(m.find("laszip"), std::string::npos) << m;
-    m = one_line_error(variant("plain.laz", good));
-    EXPECT_NE(m.find("LAZ"), std::string::npos) << m;
-    EXPECT_EQ(detect_format(t.file("plain.laz")), FileFormat::laz);
+    // A plain LAS named .laz is read as what it is.
+    EXPECT_EQ(detect_format(variant("plain.laz", good)), FileFormat::laz);
+    EXPECT_EQ(read_cloud(t.file("plain.laz")).size(), read_cloud(t.file("good.las")).size());
   }
   // Not a file at all.
   EXPECT_NE(one_line_error(t.file("nothing.las")).find("not found"), std::string::npos);
 }
 
-TEST(LasIo, RealLazIsRefusedWithHowToDecompress) {
+TEST(LasIo, RealLazReadsLikeItsLasTwin) {
   TERRASEG_REQUIRE_REAL_DATA();
   const std::string p = real_file("laz/77050_627755.laz");
   EXPECT_EQ(detect_format(p), FileFormat::laz);
-  std::string m = one_line_error(p);
-  EXPECT_NE(m.find("LAZ"), std::string::npos);
-  EXPECT_NE(m.find("laszip -i"), std::string::npos);
-  EXPECT_NE(m.find("pdal translate"), std::string::npos);
-  EXPECT_FALSE(error_of([&] { open_reader(p); }).empty());
-  // Renamed to .las, the LASzip record/format bits still give it away.
+  const PointCloud z = read_cloud(p), l = read_cloud(real_file("montpellier/77050_627755.las"));
+  ASSERT_EQ(z.size(), l.size());
+  EXPECT_EQ(z.origin, l.origin);
+  EXPECT_EQ(z.xyz, l.xyz);
+  EXPECT_EQ(z.classification, l.classification);
+  EXPECT_EQ(z.rgb, l.rgb);
+  EXPECT_EQ(z.nir, l.nir);
+  EXPECT_EQ(z.gps_time, l.gps_time);
+  EXPECT_EQ(z.crs.epsg, l.crs.epsg);
+  // Renamed to .las, the laszip record still says how to decode it.
   TempDir t;
   fs::copy_file(p, t.file("x.las"));
-  EXPECT_NE(one_line_error(t.file("x.las")).find("LAZ"), std::string::npos);
+  EXPECT_EQ(read_cloud(t.file("x.las")).xyz, z.xyz);
 }
 
 TEST(LasIo, CrsUnitsFromWktAndGeoTiff) {
