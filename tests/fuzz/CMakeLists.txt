@@ -5,11 +5,11 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(WARNING "TERRASEG_BUILD_FUZZERS needs clang (libFuzzer); use tests/fuzz/build.sh or CMAKE_CXX_COMPILER=clang++-14")
   return()
 endif()
-set(_fuzz_src
-  ${CMAKE_SOURCE_DIR}/data/las_io.cpp ${CMAKE_SOURCE_DIR}/data/ply_io.cpp
-  ${CMAKE_SOURCE_DIR}/data/point_cloud.cpp ${CMAKE_SOURCE_DIR}/data/atomic_file.cpp
-  ${CMAKE_SOURCE_DIR}/data/log.cpp)
-foreach(_t las ply)
+file(GLOB _fuzz_io ${CMAKE_SOURCE_DIR}/data/io/las_*.cpp ${CMAKE_SOURCE_DIR}/data/io/laz_*.cpp)
+set(_fuzz_src ${_fuzz_io} ${CMAKE_SOURCE_DIR}/data/io/ply_io.cpp
+  ${CMAKE_SOURCE_DIR}/data/core/point_cloud.cpp ${CMAKE_SOURCE_DIR}/data/core/atomic_file.cpp
+  ${CMAKE_SOURCE_DIR}/data/core/log.cpp)
+foreach(_t las ply laz)
   add_executable(fuzz_${_t} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${_t}.cpp ${_fuzz_src})
   target_include_directories(fuzz_${_t} PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(fuzz_${_t} PRIVATE Eigen3::Eigen)

@@ -1,7 +1,9 @@
 // Writes a small seed corpus for the fuzzers: LAS files of every supported
 // point format and version (extra bytes, WKT, EVLR), PLY files in every
-// encoding, and, when the real data is given, the first points of each real
-// file re-written small. Usage: make_seeds LAS_DIR PLY_DIR [REAL_DATA_DIR]
+// encoding, LAZ files of every point format (several chunks), and, when the
+// real data is given, the first points of each real file re-written small
+// and the small real LAZ files.
+// Usage: make_seeds LAS_DIR PLY_DIR LAZ_DIR [REAL_DATA_DIR]
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -39,25 +41,28 @@ static void las_out(const PointCloud& c, const std::string& path, int fmt, int m
   WriteOptions o;
   o.las_point_format = fmt;
   o.las_version_minor = static_cast<uint8_t>(minor);
+  o.laz_chunk_size = 3;
   auto w = las::open_las_writer(path, c, o);
   w->write(c);
   w->close();
 }
 
 int main(int argc, char** argv) {
-  if (argc < 3) {
-    std::fprintf(stderr, "usage: make_seeds LAS_DIR PLY_DIR [REAL_DATA_DIR]\n");
+  if (argc < 4) {
+    std::fprintf(stderr, "usage: make_seeds LAS_DIR PLY_DIR LAZ_DIR [REAL_DATA_DIR]\n");
     return 2;
   }
-  const std::string ld = argv[1], pd = argv[2];
+  const std::string ld = argv[1], pd = argv[2], zd = argv[3];
   fs::create_directories(ld);
   fs::create_directories(pd);
+  fs::create_directories(zd);
   try {
     for (int fmt : {0, 1, 2, 3, 6, 7, 8})
       for (int minor : {2, 3, 4}) {
         if (fmt >= 6 && minor < 4) continue;
         PointCloud c = small_cloud(5, fmt == 2 || fmt == 3 || fmt >= 7, fmt == 8);
         las_out(c, ld + "/f" + std::to_string(fmt) + "_1" + std::to_string(minor) + ".las", fmt, minor);
+        las_out(c, zd + "/f" + std::to_string(fmt) + "_1" + std::to_string(minor) + ".laz", fmt, minor);
       }
     PointCloud x = small_cloud(4, true, false);
     x.add_extra("hag", 4, "height").scale = 0.01;
@@ -70,6 +75,7 @@ int main(int argc, char** argv) {
     ev.data.assign(10, 1);
     x.las.vlrs.push_back(ev);
     las_out(x, ld + "/extra_wkt_evlr.las", -1, 4);
+    las_out(x, zd + "/extra_wkt_evlr.laz", -1, 4);
     PointCloud p = small_cloud(6, true, false);
     p.add_extra("nx", 9);
     for (bool bin : {true, false})
@@ -94,13 +100,15 @@ int main(int argc, char** argv) {
     const unsigned char face[13] = {3, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 2};
     std::fwrite(face, 1, 13, f);
     std::fclose(f);
-    if (argc > 3) {
+    if (argc > 4) {
       int k = 0;
-      for (const auto& e : fs::recursive_directory_iterator(argv[3])) {
+      for (const auto& e : fs::recursive_directory_iterator(argv[4])) {
         if (!e.is_regular_file()) continue;
         const std::string s = e.path().string(), ext = e.path().extension().string();
         try {
-          if (ext == ".las") {
+          if (ext == ".laz" && e.file_size() < 40000) {
+            fs::copy_file(s, zd + "/real" + std::to_string(k++) + ".laz", fs::copy_options::overwrite_existing);
+          } else if (ext == ".las") {
             auto r = las::open_las_reader(s);
             PointCloud c;
             r->read(c, 8);

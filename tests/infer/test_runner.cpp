@@ -11,6 +11,7 @@
 #include <random>
 
 #include "data/io/io.hpp"
+#include "data/io/las_transcode.hpp"
 #include "data/tiles/voxel.hpp"
 #include "infer/runner.hpp"
 #include "infer/writeback.hpp"
@@ -316,6 +317,73 @@ TEST(Writeback, LegacyFormatPatchKeepsClassFlags) {
   }
   PointCloud d = read_cloud(dir.file("out.las"));
   for (size_t i = 0; i < c.size(); ++i) ASSERT_EQ(d.flags[i] & 7, c.flags[i] & 7);
+}
+
+// Records of a LAS or LAZ file, decoded.
+std::vector<uint8_t> records(const std::string& path) {
+  las::RecordReader r(path);
+  std::vector<uint8_t> b(static_cast<size_t>(r.count()) * r.record_length());
+  r.read(b.data(), static_cast<size_t>(r.count()));
+  return b;
+}
+
+TEST(Runner, LazInputGivesTheClassesOfItsLasTwinAndWritesLaz) {
+  test::TempDir dir;
+  PointCloud c = scene(12000);
+  WriteOptions wo;
+  wo.las_point_format = 7;
+  wo.laz_chunk_size = 5000;
+  write_cloud(c, dir.file("in.las"), wo);
+  write_cloud(c, dir.file("in.laz"), wo);
+  Hierarchy model = make_model(dir, 3);
+  InferConfig cfg = quiet_config();
+  InferReport a = run_inference(dir.file("in.las"), dir.file("a.las"), model, cfg);
+  InferReport b = run_inference(dir.file("in.laz"), dir.file("b.laz"), model, cfg);
+  InferReport d = run_inference(dir.file("in.laz"), dir.file("d.las"), model, cfg);
+  EXPECT_TRUE(b.las_patched);
+  EXPECT_EQ(a.unlabelled, b.unlabelled);
+  const std::vector<uint8_t> in = records(dir.file("in.laz")), ra = records(dir.file("a.las")),
+                             rb = records(dir.file("b.laz")), rd = records(dir.file("d.las"));
+  EXPECT_EQ(ra, rb);  // same classes, same records
+  EXPECT_EQ(ra, rd);
+  ASSERT_EQ(in.size(), rb.size());
+  size_t changed = 0, elsewhere = 0;
+  for (size_t i = 0; i < in.size(); ++i) {
+    if (in[i] == rb[i]) continue;
+    if (i % 36 == 16) ++changed;  // format 7: 36-byte records, class at byte 16
+    else ++elsewhere;
+  }
+  EXPECT_EQ(elsewhere, 0u);
+  EXPECT_GT(changed, 0u);
+  EXPECT_EQ(detect_format(dir.file("b.laz")), FileFormat::laz);
+  EXPECT_LT(std::filesystem::file_size(dir.file("b.laz")), std::filesystem::file_size(dir.file("a.las")));
+}
+
+TEST(Runner, DefaultModelOnARealLazMatchesItsLasTwin) {
+  // terraseg-infer with models/default on a small real LAZ (849 points, format
+  // 8 with 5 extra bytes, one tile) and its LAS twin.
+  const std::string laz = test::real_file("laz/decoded/ignpdaltools_crop_duplicate_pdf8.laz");
+  const std::string model = test::source_dir() + "/models/default";
+  if (laz.empty() || !std::filesystem::exists(laz)) GTEST_SKIP() << "LAZ test data absent";
+  if (!std::filesystem::exists(model + "/model.yaml")) GTEST_SKIP() << "models/default absent";
+  test::TempDir dir;
+  const std::string las = laz.substr(0, laz.size() - 4) + ".decoded.las";
+  test::RunResult r1 = test::run_binary("terraseg-infer", {"--quiet", "-c", model, "-i", las, "-o", dir.file("a.las")});
+  ASSERT_EQ(r1.exit_code, 0) << r1.err;
+  test::RunResult r2 = test::run_binary("terraseg-infer", {"--quiet", "-c", model, "-i", laz, "-o", dir.file("b.laz")});
+  ASSERT_EQ(r2.exit_code, 0) << r2.err;
+  EXPECT_EQ(detect_format(dir.file("b.laz")), FileFormat::laz);
+  const std::vector<uint8_t> a = records(dir.file("a.las")), b = records(dir.file("b.laz"));
+  EXPECT_EQ(a, b);
+  const std::vector<uint8_t> in = records(laz);
+  const size_t rec_len = las::RecordReader(laz).record_length();
+  ASSERT_EQ(in.size(), b.size());
+  size_t relabelled = 0;
+  for (size_t i = 0; i < in.size(); ++i) {
+    if (i % rec_len == 16) relabelled += in[i] != b[i];
+    else ASSERT_EQ(in[i], b[i]) << "byte " << i % rec_len << " of point " << i / rec_len;
+  }
+  EXPECT_GT(relabelled, 0u);
 }
 
 TEST(Runner, RealFilesCompleteAndFeetInMetres) {
