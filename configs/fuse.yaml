@@ -6,6 +6,24 @@ georef:
   uav_offset: [0, 0, 0]
   # [dx, dy, dz] metres added to city coordinates
   city_offset: [0, 0, 0]
+# global search before step 1 (surface-height grid correlation over yaw and x/y shift)
+global:
+  # run the global search (surface-height grid correlation over yaw and x/y shift) before ICP
+  enabled: true
+  # metres searched each way in x and y
+  max_offset_xy: 30
+  # metres: the largest vertical offset a pose may need
+  max_offset_z: 10
+  # degrees of yaw searched each way
+  max_yaw_deg: 15
+  # yaw step of the coarse search in degrees (the refinement uses a third of it)
+  yaw_step_deg: 1.5
+  # coarse grid cell in metres (0 = auto: max(3, 2.5 x city point spacing)); the refinement uses half
+  cell: 0
+  # metres: height residuals are truncated at this in the score
+  tau: 1.5
+  # fraction of UAV grid cells that must land on city cells for a pose to count
+  min_coverage: 0.5
 # voxel size in metres for downsampling both clouds before the first ICP (step 1)
 voxel_full: 1
 # voxel size in metres for downsampling both clouds before the second ICP (step 2)
@@ -184,3 +202,27 @@ merge:
   blend_width: 0
   # in the blend band, a city point stays when no UAV point lies within this xy distance
   blend_radius: 1
+# quality figures and the verdict ok / suspect / failed (--strict fails on anything but ok)
+quality:
+  # metres: a corrected UAV point overlaps the city when a city point lies this close (0 = auto: max(1, 2.5 x city ground spacing))
+  overlap_distance: 0
+  # overlap ratio (fraction of UAV points overlapping the city) at or above which the overlap is ok
+  overlap_ok: 0.95
+  # overlap ratio below which the fusion failed
+  overlap_failed: 0.8
+  # metres: median point-to-plane residual (overlapping UAV points vs the city) at or below which it is ok, plus residual_ok_per_spacing x the city point spacing
+  residual_ok: 0.08
+  # added to residual_ok per metre of city point spacing (the normals of a sparse city are coarser)
+  residual_ok_per_spacing: 0.1
+  # metres: median point-to-plane residual above which the fusion failed
+  residual_failed: 0.5
+  # metres: final seam-gap p95 at or below which the seam is ok
+  seam_p95_ok: 0.3
+  # metres: final seam-gap p95 above which the fusion failed
+  seam_p95_failed: 0.75
+  # metres: largest |dz| of the non-rigid field that is ok; above twice this the fusion failed
+  field_bound: 2.5
+  # x/y constraint (sqrt of the smallest eigenvalue of the mean horizontal normal outer product) below which x/y is poorly observed (suspect: flat ground cannot fix a horizontal offset)
+  xy_constraint_ok: 0.05
+  # global search ambiguity (best score / best score of a pose at least 2 cells or 3 degrees away) above which the coarse pose is suspect (repetitive or featureless terrain)
+  ambiguity_ok: 0.98

@@ -32,10 +32,12 @@
 
 #include "data/cli/cli_util.hpp"
 #include "data/core/error.hpp"
+#include "data/core/log.hpp"
 #include "data/io/io.hpp"
 #include "fusion/ground_border.hpp"
 #include "fusion/icp.hpp"
 #include "fusion/pipeline.hpp"
+#include "fusion/report.hpp"
 
 using namespace terraseg;
 using namespace terraseg::fusion;
@@ -92,29 +94,37 @@ PointCloud resample(const PointCloud& c, size_t n, double jitter, std::mt19937_6
 
 void write_truth_json(const std::string& path, const GenOptions& o, const Eigen::Vector2d& c, double R,
                       const Eigen::Matrix4d& T, size_t nu, size_t nc) {
-  std::ofstream os(path);
-  os.precision(12);
-  os << "{\n  \"crop_center\": [" << c.x() << ", " << c.y() << "],\n  \"crop_size\": [" << o.crop_size[0] << ", "
-     << o.crop_size[1] << "],\n  \"bowl_amplitude\": " << o.bowl << ", \"bowl_radius\": " << R
-     << ",\n  \"bowl\": \"dz = amplitude * (distance to crop centre / radius)^2, applied before the rigid offset\",\n"
-     << "  \"yaw_deg\": " << o.yaw_deg << ", \"offset\": [" << o.offset[0] << ", " << o.offset[1] << ", " << o.offset[2]
-     << "],\n  \"rigid_world\": [";
-  for (int i = 0; i < 4; ++i) {
-    os << (i ? ", [" : "[");
-    for (int j = 0; j < 4; ++j) os << (j ? ", " : "") << T(i, j);
-    os << "]";
-  }
-  os << "],\n  \"uav_noise\": " << o.uav_noise << ", \"city_noise\": " << o.city_noise
-     << ", \"city_density\": " << o.city_density << ",\n  \"uav_points\": " << nu << ", \"city_points\": " << nc
-     << ", \"seed\": " << o.seed << "\n}\n";
+  Json rigid = Json::array();
+  for (int i = 0; i < 4; ++i) rigid.push_back({T(i, 0), T(i, 1), T(i, 2), T(i, 3)});
+  Json doc{{"crop_center", {c.x(), c.y()}},
+           {"crop_size", o.crop_size},
+           {"bowl_amplitude", o.bowl},
+           {"bowl_radius", R},
+           {"bowl", "dz = amplitude * (distance to crop centre / radius)^2, applied before the rigid offset"},
+           {"yaw_deg", o.yaw_deg},
+           {"offset", o.offset},
+           {"rigid_world", rigid},
+           {"uav_noise", o.uav_noise},
+           {"city_noise", o.city_noise},
+           {"city_density", o.city_density},
+           {"uav_points", nu},
+           {"city_points", nc},
+           {"seed", o.seed}};
+  write_json_file(path, doc);
 }
 
-void generate(const GenOptions& o) {
-  if (o.uav_source.empty()) throw Error("generate", "--uav-source is required");
-  if (o.out.empty()) throw Error("generate", "--out is required");
+// A benchmark pair: the distorted, offset UAV crop, the city and the truth.
+struct Case {
+  PointCloud uav, city, truth;
+  Eigen::Vector2d centre{0, 0};
+  double radius = 0;
+  Eigen::Matrix4d rigid = Eigen::Matrix4d::Identity();
+};
+
+// Cuts, noises, distorts and offsets a UAV crop of `src`; thins and noises `city_src` (empty: src).
+Case make_case(const PointCloud& src, const PointCloud* city_src, const GenOptions& o) {
   std::mt19937_64 rng(o.seed);
-  auto t0 = Clock::now();
-  PointCloud src = read_many(o.uav_source);
+  Case k;
   Eigen::Vector3d lo, hi;
   src.bounds(lo, hi);
   Eigen::Vector2d c = o.crop_center.size() == 2 ? Eigen::Vector2d(o.crop_center[0], o.crop_center[1])
@@ -131,8 +141,8 @@ void generate(const GenOptions& o) {
   // Noise (the truth keeps it: it is the sensor's, the registration cannot remove it).
   std::normal_distribution<double> gu(0, o.uav_noise);
   for (auto& p : uav.xyz) p += Eigen::Vector3f(float(gu(rng)), float(gu(rng)), float(gu(rng)));
-  PointCloud truth = uav;
-  truth.las.valid = false;
+  k.truth = uav;
+  k.truth.las.valid = false;
   // Bowl then rigid: yaw about the crop centre, translation.
   const double R = std::sqrt(hx * hx + hy * hy);
   const double a = o.yaw_deg * M_PI / 180.0;
@@ -147,12 +157,13 @@ void generate(const GenOptions& o) {
     uav.xyz[i] = (p - uav.origin).cast<float>();
   }
   uav.las.valid = false;
-  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  T.block<3, 3>(0, 0) = Rz;
-  T.block<3, 1>(0, 3) = cc + off - Rz * cc;
+  k.rigid.block<3, 3>(0, 0) = Rz;
+  k.rigid.block<3, 1>(0, 3) = cc + off - Rz * cc;
+  k.centre = c;
+  k.radius = R;
 
   // City: the city source thinned to the density and noised.
-  PointCloud city = o.city_source.empty() ? src : read_many(o.city_source);
+  PointCloud city = city_src ? *city_src : src;
   if (o.city_density > 0) {
     Eigen::Vector3d clo, chi;
     city.bounds(clo, chi);
@@ -165,11 +176,24 @@ void generate(const GenOptions& o) {
   if (o.city_noise > 0)
     for (auto& p : city.xyz) p += Eigen::Vector3f(float(gc(rng)), float(gc(rng)), float(gc(rng)));
   city.las.valid = false;
-  write_cloud(uav, o.out + "/uav.las");
-  write_cloud(city, o.out + "/city.las");
-  write_cloud(truth, o.out + "/truth.las");
-  write_truth_json(o.out + "/truth.json", o, c, R, T, uav.size(), city.size());
-  std::fprintf(stderr, "generated %zu UAV, %zu city points in %s (%.2f s)\n", uav.size(), city.size(), o.out.c_str(),
+  k.uav = std::move(uav);
+  k.city = std::move(city);
+  return k;
+}
+
+void generate(const GenOptions& o) {
+  if (o.uav_source.empty()) throw Error("generate", "--uav-source is required");
+  if (o.out.empty()) throw Error("generate", "--out is required");
+  auto t0 = Clock::now();
+  PointCloud src = read_many(o.uav_source);
+  PointCloud city_src;
+  if (!o.city_source.empty()) city_src = read_many(o.city_source);
+  Case k = make_case(src, o.city_source.empty() ? nullptr : &city_src, o);
+  write_cloud(k.uav, o.out + "/uav.las");
+  write_cloud(k.city, o.out + "/city.las");
+  write_cloud(k.truth, o.out + "/truth.las");
+  write_truth_json(o.out + "/truth.json", o, k.centre, k.radius, k.rigid, k.uav.size(), k.city.size());
+  std::fprintf(stderr, "generated %zu UAV, %zu city points in %s (%.2f s)\n", k.uav.size(), k.city.size(), o.out.c_str(),
                since(t0));
 }
 
@@ -253,28 +277,187 @@ Baseline pcl_baseline(const std::string& uav_path, const std::string& city_path,
   return b;
 }
 
-// Pulls "name": {... "p95": x ...} seam-gap numbers of each stage out of the report (simple scan).
+// Each stage's name and seam-gap figures from a terraseg-fuse report.
 std::vector<std::pair<std::string, std::string>> stage_lines(const std::string& report) {
   std::ifstream is(report);
-  std::stringstream ss;
-  ss << is.rdbuf();
-  std::string s = ss.str();
+  Json doc = Json::parse(is, nullptr, false);
+  if (doc.is_discarded() || !doc.contains("stages")) throw Error(report, "not a terraseg-fuse report");
   std::vector<std::pair<std::string, std::string>> out;
-  size_t pos = 0;
-  while ((pos = s.find("{\"name\": \"", pos)) != std::string::npos) {
-    size_t e = s.find('"', pos + 10);
-    std::string name = s.substr(pos + 10, e - pos - 10);
-    size_t g = s.find("\"seam_gap\": ", e);
-    size_t ge = s.find('}', g);
-    out.emplace_back(name, s.substr(g + 12, ge - g - 11));
-    pos = ge;
-  }
+  for (const auto& st : doc["stages"]) out.emplace_back(st["name"].get<std::string>(), st["seam_gap"].dump());
   return out;
 }
 
 void print_errors(const char* label, const Errors& e, const SeamGapStats& s, double secs) {
   std::printf("%-28s rmse %.4f (xy %.4f z %.4f) median %.4f p95 %.4f | seam mean %.4f median %.4f p95 %.4f max %.4f (%zu cells) | %.2f s\n",
               label, e.rmse, e.rmse_xy, e.rmse_z, e.median, e.p95, s.mean, s.median, s.p95, s.max, s.cells, secs);
+}
+
+// --- robustness sweep ---------------------------------------------------------
+// One source of the sweep: real files cut into UAV crops and thinned into cities.
+struct SweepSource {
+  std::string name;
+  std::vector<std::string> files;  // relative to the data folder
+};
+
+const std::vector<SweepSource>& sweep_sources() {
+  static const std::vector<SweepSource> s = {
+      {"montpellier",
+       {"montpellier/77050_627755.las", "montpellier/77050_627760.las", "montpellier/77055_627755.las",
+        "montpellier/77055_627760.las", "montpellier/77060_627755.las", "montpellier/77060_627760.las"}},
+      {"montpellier_dense/mnx_bridge", {"montpellier_dense/mnx_bridge.las"}},
+      {"delft", {"delft/ahn3_delft_2.las"}},
+      {"stbarth", {"stbarth/stbarth_100m.las"}},
+      {"lidarprod", {"rgb/lidarprod_870000_6618000.las"}},
+      {"sparse", {"sparse/semis_2021_0382_6565.las"}},
+  };
+  return s;
+}
+
+struct SweepCase {
+  int id = 0;
+  std::string source;
+  GenOptions gen;
+  double source_density = 0;
+  // results
+  std::string verdict = "error", error, reasons;
+  Errors err;
+  double seam_p95 = 0, floor_p95 = 0, seconds = 0;
+  Quality quality;
+  double global_ambiguity = 0;
+};
+
+// Random case within the capture range: offsets <= 30 m horizontally and 10 m vertically,
+// yaw <= 15 deg, bowl <= 1.5 m, city density 0.3-4 pts/m2 (log-uniform, at most the source's), crops 60-150 m.
+GenOptions random_case(const PointCloud& src, double density, std::mt19937_64& rng, uint64_t seed) {
+  std::uniform_real_distribution<double> u(0, 1);
+  Eigen::Vector3d lo, hi;
+  src.bounds(lo, hi);
+  GenOptions g;
+  g.seed = seed;
+  for (int k = 0; k < 2; ++k) {
+    const double ext = hi[k] - lo[k];
+    const double smax = std::min(150.0, ext - 2.0), smin = std::min(60.0, smax);
+    g.crop_size[size_t(k)] = smin + u(rng) * (smax - smin);
+  }
+  g.crop_center = {lo.x() + 0.5 * g.crop_size[0] + 1 + u(rng) * (hi.x() - lo.x() - g.crop_size[0] - 2),
+                   lo.y() + 0.5 * g.crop_size[1] + 1 + u(rng) * (hi.y() - lo.y() - g.crop_size[1] - 2)};
+  const double r = 30.0 * u(rng), a = 2 * M_PI * u(rng);
+  g.offset = {r * std::cos(a), r * std::sin(a), -10.0 + 20.0 * u(rng)};
+  g.yaw_deg = -15.0 + 30.0 * u(rng);
+  g.bowl = (u(rng) < 0.5 ? -1.0 : 1.0) * 1.5 * u(rng);
+  const double dmax = std::min(4.0, density);
+  g.city_density = dmax <= 0.3 ? 0.0 : std::exp(std::log(0.3) + u(rng) * (std::log(dmax) - std::log(0.3)));
+  return g;
+}
+
+void run_case(SweepCase& c, const PointCloud& src, const FuseConfig& cfg) {
+  Case k = make_case(src, nullptr, c.gen);
+  c.floor_p95 = seam_of(k.truth, k.city, cfg).p95;
+  auto t0 = Clock::now();
+  try {
+    FusionResult r = fuse(k.uav, k.city, cfg, "case " + std::to_string(c.id) + " uav", "city");
+    c.seconds = since(t0);
+    PointCloud uc = corrected_uav(k.uav, r);
+    c.err = point_errors(k.truth, uc);
+    c.seam_p95 = seam_of(uc, k.city, cfg).p95;
+    c.verdict = r.quality.verdict;
+    c.quality = r.quality;
+    for (const auto& s : r.quality.reasons) c.reasons += (c.reasons.empty() ? "" : "; ") + s;
+  } catch (const Error& e) {
+    c.seconds = since(t0);
+    c.verdict = "error";
+    c.error = e.what();
+  }
+}
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[size_t(q * double(v.size() - 1))];
+}
+
+void print_sweep(const std::vector<SweepCase>& cases, double rmse_ok, double seam_ratio_ok) {
+  std::printf("%3s %-28s %-13s %5s %6s %6s %6s %6s %6s | %7s %6s %6s %5s %7s %6s %6s %6s %5s %-8s %s\n", "id", "source",
+              "crop (m)", "dens", "dx", "dy", "dz", "yaw", "bowl", "rmse", "seam95", "floor", "ratio", "overlap", "resid",
+              "xy_c", "ambig", "s", "verdict", "reasons / error");
+  std::vector<double> rmse_all, rmse_succ, ratio_all, secs;
+  size_t success = 0, ok_bad = 0, n_ok = 0, n_suspect = 0, n_failed = 0, n_error = 0, fail_flagged = 0, fail_total = 0;
+  for (const auto& c : cases) {
+    const double ratio = c.floor_p95 > 0 ? c.seam_p95 / c.floor_p95 : 0;
+    const bool ran = c.verdict != "error";
+    const bool succ = ran && c.err.rmse <= rmse_ok && ratio <= seam_ratio_ok;
+    char crop[32];
+    std::snprintf(crop, sizeof crop, "%.0fx%.0f", c.gen.crop_size[0], c.gen.crop_size[1]);
+    std::printf("%3d %-28s %-13s %5.2f %6.1f %6.1f %6.1f %6.1f %6.2f | %7.4f %6.3f %6.3f %5.2f %7.3f %6.3f %6.3f %6.3f %5.2f %-8s %s\n",
+                c.id, c.source.c_str(), crop, c.gen.city_density > 0 ? c.gen.city_density : c.source_density,
+                c.gen.offset[0], c.gen.offset[1], c.gen.offset[2], c.gen.yaw_deg, c.gen.bowl, ran ? c.err.rmse : NAN,
+                ran ? c.seam_p95 : NAN, c.floor_p95, ran ? ratio : NAN, c.quality.overlap_ratio, c.quality.residual_median,
+                c.quality.xy_constraint, c.quality.ambiguity, c.seconds, c.verdict.c_str(),
+                ran ? c.reasons.c_str() : c.error.c_str());
+    secs.push_back(c.seconds);
+    if (ran) {
+      rmse_all.push_back(c.err.rmse);
+      ratio_all.push_back(ratio);
+    }
+    success += succ;
+    if (succ) rmse_succ.push_back(c.err.rmse);
+    n_ok += c.verdict == "ok";
+    n_suspect += c.verdict == "suspect";
+    n_failed += c.verdict == "failed";
+    n_error += c.verdict == "error";
+    ok_bad += c.verdict == "ok" && c.err.rmse > 0.10;
+    if (!succ) {
+      ++fail_total;
+      fail_flagged += c.verdict != "ok";
+    }
+  }
+  double mean_succ = 0;
+  for (double x : rmse_succ) mean_succ += x;
+  mean_succ = rmse_succ.empty() ? 0 : mean_succ / double(rmse_succ.size());
+  std::printf("\ncases %zu; success (RMSE <= %.3f m and seam p95 <= %.2f x floor) %zu = %.1f%%\n", cases.size(), rmse_ok,
+              seam_ratio_ok, success, 100.0 * double(success) / double(cases.size()));
+  std::printf("RMSE (m): median %.4f p90 %.4f max %.4f; mean of the successes %.4f\n", quantile(rmse_all, 0.5),
+              quantile(rmse_all, 0.9), quantile(rmse_all, 1.0), mean_succ);
+  std::printf("seam p95 / floor: median %.3f p90 %.3f max %.3f\n", quantile(ratio_all, 0.5), quantile(ratio_all, 0.9),
+              quantile(ratio_all, 1.0));
+  std::printf("verdicts: ok %zu, suspect %zu, failed %zu, error (exited with a message) %zu; ok with RMSE > 0.10 m: %zu; "
+              "unsuccessful cases flagged (not ok): %zu of %zu\n",
+              n_ok, n_suspect, n_failed, n_error, ok_bad, fail_flagged, fail_total);
+  std::printf("registration seconds (fuse()): median %.2f p90 %.2f max %.2f\n", quantile(secs, 0.5), quantile(secs, 0.9),
+              quantile(secs, 1.0));
+}
+
+void sweep(const std::string& data, int n, uint64_t seed, const FuseConfig& cfg) {
+  std::mt19937_64 rng(seed);
+  const auto& sources = sweep_sources();
+  std::vector<SweepCase> cases;
+  for (size_t si = 0; si < sources.size(); ++si) {
+    PointCloud src;
+    for (size_t i = 0; i < sources[si].files.size(); ++i) {
+      PointCloud c = read_cloud(data + "/" + sources[si].files[i], ReadOptions{true});
+      if (i == 0)
+        src = std::move(c);
+      else
+        src.append(c);
+    }
+    Eigen::Vector3d lo, hi;
+    src.bounds(lo, hi);
+    const double density = double(src.size()) / ((hi.x() - lo.x()) * (hi.y() - lo.y()));
+    // Cases are dealt to the sources in turn.
+    for (int id = int(si); id < n; id += int(sources.size())) {
+      SweepCase c;
+      c.id = id;
+      c.source = sources[si].name;
+      c.source_density = density;
+      c.gen = random_case(src, density, rng, seed * 1000 + uint64_t(id));
+      run_case(c, src, cfg);
+      std::fprintf(stderr, "case %d (%s): %s rmse %.4f seam %.3f floor %.3f %.2f s\n", id, c.source.c_str(),
+                   c.verdict.c_str(), c.err.rmse, c.seam_p95, c.floor_p95, c.seconds);
+      cases.push_back(c);
+    }
+  }
+  std::sort(cases.begin(), cases.end(), [](const SweepCase& a, const SweepCase& b) { return a.id < b.id; });
+  print_sweep(cases, 0.03, 1.2);
 }
 
 int sh(const std::string& cmd) {
@@ -322,9 +505,24 @@ int main(int argc, char** argv) {
     pb->add_option("--uav", uav)->required();
     pb->add_option("--city", city)->required();
     pb->add_option("--truth", truth)->required();
+    std::string data = "../shared/data/real";
+    int n_cases = 36;
+    uint64_t sweep_seed = 1;
+    std::vector<std::string> sweep_sets;
+    CLI::App* sw = app.add_subcommand("sweep", "robustness sweep: random cases from several real files, fused in memory");
+    sw->add_option("--data", data, "folder of the shared real data");
+    sw->add_option("--cases", n_cases, "number of cases (dealt to the sources in turn)");
+    sw->add_option("--seed", sweep_seed, "seed of the case draw");
+    sw->add_option("--set", sweep_sets, "key=value of the fusion config (as terraseg-fuse --set)");
     int rc = cli::parse(app, argc, argv);
     if (rc >= 0) return rc;
-    if (gen->parsed()) {
+    if (sw->parsed()) {
+      FuseConfig cfg;
+      for (const auto& kv : sweep_sets) config::apply(cfg, config::override_node(kv), "--set " + kv);
+      config::validate(cfg, "sweep --set");
+      log::set_quiet(true);
+      sweep(data, n_cases, sweep_seed, cfg);
+    } else if (gen->parsed()) {
       generate(g);
     } else if (ev->parsed()) {
       Errors e = point_errors(read_cloud(truth, ReadOptions{true}), read_cloud(corrected, ReadOptions{true}));

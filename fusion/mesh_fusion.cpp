@@ -371,47 +371,32 @@ MeshFusion fuse_meshes(const Mesh& uav, const Mesh& city, const MeshFuseConfig& 
   return out;
 }
 
-namespace {
-std::string gap_json(const SeamGapStats& s) {
-  char b[256];
-  std::snprintf(b, sizeof b,
-                "{\"cells\": %zu, \"mean\": %.4f, \"median\": %.4f, \"p95\": %.4f, \"max\": %.4f, \"signed_mean\": %.4f}",
-                s.cells, s.mean, s.median, s.p95, s.max, s.signed_mean);
-  return b;
-}
-std::string jstr(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    o += c;
-  }
-  return o + "\"";
-}
-}  // namespace
-
 std::string mesh_fusion_report_json(const MeshFusion& f, const std::string& uav_path, const std::string& city_path,
                                     const std::string& output_path) {
   const MeshFuseStats& s = f.stats;
-  std::ostringstream o;
-  char b[512];
-  o << "{\n  \"uav_mesh\": " << jstr(uav_path) << ",\n  \"city_mesh\": " << jstr(city_path)
-    << ",\n  \"output\": " << jstr(output_path) << ",\n  \"mesh\": {";
-  std::snprintf(b, sizeof b,
-                "\"city_faces\": %zu, \"city_kept\": %zu, \"city_removed\": %zu, \"city_clipped\": %zu, "
-                "\"city_pieces\": %zu, \"uav_faces\": %zu, \"fused_faces\": %zu, \"city_area_m2\": %.3f, "
-                "\"city_kept_area_m2\": %.3f, \"uav_area_m2\": %.3f, \"footprint_area_m2\": %.3f, "
-                "\"city_vertices_inside_footprint\": %zu",
-                s.city_faces, s.city_kept, s.city_removed, s.city_clipped, s.city_pieces, s.uav_faces, s.fused_faces,
-                s.city_area, s.city_kept_area, s.uav_area, s.footprint_area, s.max_inside_vertices);
-  o << b << ",\n    \"seam_gap\": " << gap_json(s.mesh_seam) << ",\n    \"overlap_gap\": " << gap_json(s.mesh_overlap)
-    << ",\n    \"seam_step\": " << gap_json(s.seam_step)
-    << ",\n    \"seam_step_ground\": " << gap_json(s.seam_step_ground) << "},\n  \"registration\": ";
   ReportExtras ex;
   ex.uav_path = uav_path;
   ex.city_path = city_path;
   ex.output_path = output_path;
-  o << report_json(f.result, ex) << "\n}\n";
-  return o.str();
+  Json mesh{{"city_faces", s.city_faces},
+            {"city_kept", s.city_kept},
+            {"city_removed", s.city_removed},
+            {"city_clipped", s.city_clipped},
+            {"city_pieces", s.city_pieces},
+            {"uav_faces", s.uav_faces},
+            {"fused_faces", s.fused_faces},
+            {"city_area_m2", s.city_area},
+            {"city_kept_area_m2", s.city_kept_area},
+            {"uav_area_m2", s.uav_area},
+            {"footprint_area_m2", s.footprint_area},
+            {"city_vertices_inside_footprint", s.max_inside_vertices},
+            {"seam_gap", gap_json(s.mesh_seam)},
+            {"overlap_gap", gap_json(s.mesh_overlap)},
+            {"seam_step", gap_json(s.seam_step)},
+            {"seam_step_ground", gap_json(s.seam_step_ground)}};
+  Json doc{{"uav_mesh", uav_path}, {"city_mesh", city_path}, {"output", output_path}, {"mesh", mesh},
+           {"registration", report_document(f.result, ex)}};
+  return doc.dump(2) + "\n";
 }
 
 }  // namespace terraseg::fusion

@@ -122,6 +122,350 @@ std::string gap_text(const SeamGapStats& s) {
     << s.cells << " cells)";
   return o.str();
 }
+// Everything the steps share, in the local frame (world = origin + local).
+struct Work {
+  Work(const FuseConfig& c, const std::string& u, const std::string& ci, FusionResult& res)
+      : cfg(c), uav_name(u), city_name(ci), r(res) {}
+  const FuseConfig& cfg;
+  const std::string& uav_name;
+  const std::string& city_name;
+  FusionResult& r;
+  std::vector<Eigen::Vector3d> U, C, uav_raw;  // georeferenced UAV, city, UAV as read
+  Eigen::Vector2d lo_l{0, 0}, hi_l{0, 0};      // UAV extent before registration
+  std::vector<Eigen::Vector3d> city_ground, uav_ground, uav_ground_raw;
+  std::unique_ptr<GroundSurface> surface;
+  std::vector<Eigen::Vector3d> src, hull_pts;  // downsampled UAV for ICP and for the footprint
+  GapContext gc;
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();  // rigid transform so far (local)
+  std::vector<Eigen::Vector3d> city_crop_ground;
+  std::unique_ptr<IcpTarget> crop_target;
+  double city_spacing = 1;                     // mean xy spacing of the city crop
+  SeamField field;                             // local frame
+};
+
+// A stage after an ICP that replaced T by `total`: step and total transforms, seam, time.
+void close_stage(Work& w, StageRecord& s, const Eigen::Matrix4d& total, Clock::time_point t0) {
+  const Eigen::Matrix4d step = total * w.T.inverse();
+  w.T = total;
+  s.step_world = to_world(step, w.r.origin);
+  s.total_world = to_world(w.T, w.r.origin);
+  measure(w.gc, w.T, nullptr, s);
+  s.seconds = since(t0);
+}
+
+// Georeference both inputs into the target CRS, choose the local frame, check the overlap.
+void georeference(const PointCloud& uav, const PointCloud& city, Work& w) {
+  const FuseConfig& cfg = w.cfg;
+  FusionResult& r = w.r;
+  std::string target_def = cfg.georef.target_crs.empty() ? crs_definition(city.crs) : cfg.georef.target_crs;
+  r.target_crs = cfg.georef.target_crs.empty() ? city.crs : crs_from_definition(cfg.georef.target_crs, "georef.target_crs");
+  std::string uav_def = crs_definition(uav.crs), city_def = crs_definition(city.crs);
+  if (uav_def.empty())
+    log::info(w.uav_name + ": no CRS; taken to be in the target frame shifted by georef.uav_offset");
+  if (city_def.empty() && !cfg.georef.target_crs.empty())
+    log::info(w.city_name + ": no CRS; taken to be in the target frame shifted by georef.city_offset");
+  r.uav_crs_def = uav_def.empty() || target_def.empty() ? std::string() : uav_def;
+  r.target_crs_def = target_def;
+  r.georef = std::make_shared<Georef>(r.uav_crs_def, target_def, w.uav_name + " -> target CRS");
+  Georef city_georef(city_def.empty() || target_def.empty() ? std::string() : city_def, target_def,
+                     w.city_name + " -> target CRS");
+  r.georef_description = r.georef->description();
+  r.uav_offset = Eigen::Vector3d(cfg.georef.uav_offset[0], cfg.georef.uav_offset[1], cfg.georef.uav_offset[2]);
+  const Eigen::Vector3d city_offset(cfg.georef.city_offset[0], cfg.georef.city_offset[1], cfg.georef.city_offset[2]);
+
+  w.uav_raw = world_points(uav);
+  w.U = w.uav_raw;
+  r.georef->transform(w.U);
+  for (auto& p : w.U) p += r.uav_offset;
+  w.C = world_points(city);
+  city_georef.transform(w.C);
+  for (auto& p : w.C) p += city_offset;
+
+  Eigen::Vector2d ulo, uhi, clo, chi;
+  bbox2(w.U, ulo, uhi);
+  bbox2(w.C, clo, chi);
+  double zmean = 0;
+  size_t zn = 0;
+  const size_t zstep = std::max<size_t>(1, w.U.size() / 1000);
+  for (size_t i = 0; i < w.U.size(); i += zstep, ++zn) zmean += w.U[i].z();
+  zmean /= double(std::max<size_t>(1, zn));
+  r.origin = Eigen::Vector3d(std::round(0.5 * (ulo.x() + uhi.x())), std::round(0.5 * (ulo.y() + uhi.y())), std::round(zmean));
+  const double margin = cfg.crop_buffer;
+  if (ulo.x() > chi.x() + margin || uhi.x() < clo.x() - margin || ulo.y() > chi.y() + margin || uhi.y() < clo.y() - margin)
+    throw Error(w.uav_name, "no overlap with " + w.city_name + ": UAV extent " + extent_text(ulo, uhi) + " and city extent " +
+                                extent_text(clo, chi) + " do not meet in the target CRS");
+  for (auto* v : {&w.U, &w.C, &w.uav_raw})
+    for (auto& p : *v) p -= r.origin;
+  w.lo_l = ulo - r.origin.head<2>();
+  w.hi_l = uhi - r.origin.head<2>();
+}
+
+// Points of `pts` within `reach` metres (xy) of the UAV extent.
+std::vector<Eigen::Vector3d> near_uav(const Work& w, const std::vector<Eigen::Vector3d>& pts, double reach) {
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& p : pts)
+    if (p.x() >= w.lo_l.x() - reach && p.x() <= w.hi_l.x() + reach && p.y() >= w.lo_l.y() - reach &&
+        p.y() <= w.hi_l.y() + reach)
+      out.push_back(p);
+  return out;
+}
+
+// Ground of both inputs (needed for the seam gap at every stage), the city ground surface, the ICP clouds.
+void select_ground(const PointCloud& uav, const PointCloud& city, Work& w) {
+  const FuseConfig& cfg = w.cfg;
+  std::vector<size_t> ug = ground_indices(uav, cfg.ground, w.uav_name);
+  std::vector<size_t> cg = ground_indices(city, cfg.ground, w.city_name);
+  w.r.uav_ground_points = ug.size();
+  // City ground near the UAV (bbox + buffer + a margin for the misalignment).
+  const double near = cfg.crop_buffer + 30.0 + (cfg.global.enabled ? cfg.global.max_offset_xy : 0.0);
+  for (size_t i : cg) {
+    const auto& p = w.C[i];
+    if (p.x() >= w.lo_l.x() - near && p.x() <= w.hi_l.x() + near && p.y() >= w.lo_l.y() - near && p.y() <= w.hi_l.y() + near)
+      w.city_ground.push_back(p);
+  }
+  if (w.city_ground.size() < cfg.ground.min_points)
+    throw Error(w.city_name, "no ground found near the UAV footprint (" + std::to_string(w.city_ground.size()) +
+                                 " city ground points within " + std::to_string(int(near)) + " m of the UAV extent)");
+  w.r.city_ground_points = w.city_ground.size();
+  std::vector<Eigen::Vector3d> full, raw;
+  full.reserve(ug.size());
+  for (size_t i : ug) {
+    full.push_back(w.U[i]);
+    raw.push_back(w.uav_raw[i]);
+  }
+  w.uav_ground = voxel_downsample(full, cfg.ground_voxel);
+  w.uav_ground_raw = voxel_downsample(raw, cfg.ground_voxel);
+  w.surface = std::make_unique<GroundSurface>(w.city_ground, cfg.border.neighbours, 0.0);
+  w.r.cell = resolve_cell(cfg.border, *w.surface);
+  w.surface->set_max_radius(cfg.border.max_radius > 0 ? cfg.border.max_radius : 3.0 * w.r.cell);
+  w.src = voxel_downsample(w.U, cfg.voxel);
+  w.hull_pts = voxel_downsample(w.U, std::max(1.0, cfg.voxel));
+  w.gc = GapContext{&w.uav_ground, &w.hull_pts, w.surface.get(), w.r.cell, cfg.border.band_width};
+}
+
+// Stages before any registration: the UAV as read, and as georeferenced.
+void record_coarse_stages(Work& w) {
+  StageRecord s0;
+  s0.name = "before_coarse";
+  std::vector<Eigen::Vector3d> raw_hull = voxel_downsample(w.uav_raw, std::max(1.0, w.cfg.voxel));
+  GapContext g0{&w.uav_ground_raw, &raw_hull, w.surface.get(), w.r.cell, w.cfg.border.band_width};
+  measure(g0, Eigen::Matrix4d::Identity(), nullptr, s0);
+  s0.note = "UAV coordinates as read, without georeference or offsets";
+  w.r.stages.push_back(s0);
+  StageRecord s;
+  s.name = "after_coarse";
+  s.step_world = to_world(Eigen::Matrix4d::Identity(), w.r.origin);
+  measure(w.gc, Eigen::Matrix4d::Identity(), nullptr, s);
+  s.note = w.r.georef_description;
+  w.r.stages.push_back(s);
+  log::info("coarse (" + w.r.georef_description + "): " + gap_text(s.seam));
+}
+
+// Global search: yaw and x/y/z shift from surface-height grids, the start of step 1.
+void global_step(Work& w) {
+  if (!w.cfg.global.enabled) return;
+  auto t0 = Clock::now();
+  const double reach = w.cfg.global.max_offset_xy + 10.0;
+  std::vector<Eigen::Vector3d> city = voxel_downsample(near_uav(w, w.C, reach), 0.25);
+  std::vector<Eigen::Vector3d> uav = voxel_downsample(w.U, 0.25);
+  w.r.global = global_search(uav, city, w.cfg.global, w.uav_name + " (global search)");
+  w.r.has_global = true;
+  const GlobalResult& g = w.r.global;
+  StageRecord s;
+  s.name = "after_global";
+  close_stage(w, s, g.transform, t0);
+  std::ostringstream note;
+  note.setf(std::ios::fixed);
+  note.precision(3);
+  note << "yaw " << g.yaw_deg << " deg, shift " << g.dx << ", " << g.dy << ", " << g.dz << " m; score " << g.score
+       << " m2 (georeferenced pose " << g.identity_score << "), ambiguity " << g.ambiguity << ", cell " << g.cell << " m";
+  s.note = note.str();
+  w.r.stages.push_back(s);
+  log::info("global search: " + s.note + "; " + gap_text(s.seam));
+}
+
+// Step 1: ICP on the full downsampled clouds.
+void icp_full_step(Work& w) {
+  const FuseConfig& cfg = w.cfg;
+  auto t0 = Clock::now();
+  // City points farther than this from the UAV extent can never fall within the
+  // correspondence distance (nor can the UAV travel that far): leaving them out
+  // changes nothing but the time.
+  const double reach = *std::max_element(cfg.icp_full.distances.begin(), cfg.icp_full.distances.end()) +
+                       cfg.crop_buffer + 30.0 + (w.r.has_global ? cfg.global.max_offset_xy : 0.0);
+  IcpTarget tgt(voxel_downsample(near_uav(w, w.C, reach), cfg.voxel_full));
+  StageRecord s;
+  s.name = "after_icp_full";
+  s.has_icp = true;
+  s.icp = icp(cfg.voxel_full == cfg.voxel ? w.src : voxel_downsample(w.U, cfg.voxel_full), tgt, w.T, cfg.icp_full,
+              "step 1 (ICP, full clouds)");
+  close_stage(w, s, s.icp.transform, t0);
+  w.r.stages.push_back(s);
+  log::info("step 1 ICP full: fitness " + std::to_string(s.icp.fitness) + " rmse " + std::to_string(s.icp.rmse) + ", " +
+            gap_text(s.seam));
+}
+
+// Step 2: crop the city to the footprint + buffer, ICP again.
+void icp_crop_step(Work& w) {
+  const FuseConfig& cfg = w.cfg;
+  auto t0 = Clock::now();
+  Footprint fp = Footprint::from_points3(transformed(w.hull_pts, w.T));
+  std::vector<Eigen::Vector3d> crop;
+  for (const auto& p : w.C)
+    if (fp.contains_buffered(p.x(), p.y(), cfg.crop_buffer)) crop.push_back(p);
+  if (crop.size() < 10)
+    throw Error(w.city_name, "no overlap: only " + std::to_string(crop.size()) + " city points lie within " +
+                                 std::to_string(cfg.crop_buffer) + " m of the UAV footprint");
+  for (const auto& p : w.city_ground)
+    if (fp.contains_buffered(p.x(), p.y(), cfg.crop_buffer)) w.city_crop_ground.push_back(p);
+  Eigen::Vector2d lo, hi;
+  bbox2(crop, lo, hi);
+  w.city_spacing = std::sqrt(std::max(1.0, (hi - lo).prod()) / double(crop.size()));
+  w.crop_target = std::make_unique<IcpTarget>(voxel_downsample(crop, cfg.voxel));
+  StageRecord s;
+  s.name = "after_icp_crop";
+  s.has_icp = true;
+  s.icp = icp(w.src, *w.crop_target, w.T, cfg.icp_crop, "step 2 (ICP, city cropped to the footprint)");
+  close_stage(w, s, s.icp.transform, t0);
+  s.note = std::to_string(crop.size()) + " city points in the crop";
+  w.r.stages.push_back(s);
+  log::info("step 2 ICP crop: fitness " + std::to_string(s.icp.fitness) + " rmse " + std::to_string(s.icp.rmse) + ", " +
+            gap_text(s.seam));
+}
+
+// Steps 3-5: ICP of the UAV border-band ground against the city ground, x/y translation zeroed, composed.
+void ground_step(Work& w) {
+  const FuseConfig& cfg = w.cfg;
+  auto t0 = Clock::now();
+  if (w.city_crop_ground.size() < cfg.ground.min_points)
+    throw Error(w.city_name, "no ground found in the city crop around the UAV footprint (" +
+                                 std::to_string(w.city_crop_ground.size()) + " points)");
+  std::vector<Eigen::Vector3d> g = transformed(w.uav_ground, w.T);
+  Footprint fp = Footprint::from_points3(transformed(w.hull_pts, w.T));
+  std::vector<Eigen::Vector3d> band;
+  for (const auto& p : g)
+    if (fp.in_border_band(p.x(), p.y(), cfg.border.band_width)) band.push_back(p);
+  if (band.size() < 10)
+    throw Error(w.uav_name, "no ground found in the border band (" + std::to_string(band.size()) +
+                                " UAV ground points within " + std::to_string(cfg.border.band_width) + " m of the footprint edge)");
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : band) c += p;
+  c /= double(band.size());
+  for (auto& p : band) p -= c;
+  std::vector<Eigen::Vector3d> tg = voxel_downsample(w.city_crop_ground, cfg.ground_voxel);
+  for (auto& p : tg) p -= c;
+  IcpTarget tgt(std::move(tg));
+  StageRecord s;
+  s.name = "after_ground";
+  s.has_icp = true;
+  s.icp = icp(band, tgt, Eigen::Matrix4d::Identity(), cfg.icp_ground, "step 4 (ICP, border-band ground)");
+  Eigen::Matrix4d T3 = s.icp.transform;  // about the band centroid
+  std::ostringstream note;
+  note.setf(std::ios::fixed);
+  note.precision(4);
+  note << "border band " << band.size() << " ground points; zeroed x/y translation " << T3(0, 3) << ", " << T3(1, 3) << " m";
+  const Eigen::Matrix4d step = zero_xy_translation(T3, c);
+  T3(0, 3) = 0;
+  T3(1, 3) = 0;
+  s.icp.transform = T3;
+  close_stage(w, s, step * w.T, t0);
+  s.note = note.str();
+  w.r.stages.push_back(s);
+  log::info("steps 3-5 ground border: " + gap_text(s.seam));
+}
+
+// The seam field fitted to the ground differences under the rigid transform Tc.
+SeamField fit_field(Work& w, const Eigen::Matrix4d& Tc) {
+  const FuseConfig& cfg = w.cfg;
+  StageRecord tmp;
+  std::vector<GroundDiff> diffs;
+  Footprint fp;
+  measure(w.gc, Tc, nullptr, tmp, &diffs, &fp);
+  std::vector<FieldObservation> obs;
+  obs.reserve(diffs.size());
+  for (const auto& d : diffs) {
+    if (d.border_distance < -cfg.border.band_width) continue;  // far outside the footprint: not UAV ground
+    double wt = d.border_distance <= cfg.border.band_width ? cfg.field.border_weight : 1.0;
+    obs.push_back({d.x, d.y, -d.gap, wt * std::min(1.0, d.count / 3.0)});
+  }
+  if (obs.empty()) throw Error(w.uav_name, "no ground found where the UAV and city ground overlap (non-rigid step)");
+  return fit_seam_field(obs, fp.min(), fp.max(), cfg.field, &w.r.field_stats);
+}
+
+// Beyond the paper: the non-rigid vertical field. The bowl biased the rigid
+// ICPs; with the field applied, a rigid ICP of the corrected UAV against the
+// city crop fixes x, y and yaw, then the field is fitted again.
+void nonrigid_step(Work& w) {
+  const FuseConfig& cfg = w.cfg;
+  if (!cfg.field.enabled) return;
+  auto t0 = Clock::now();
+  w.field = fit_field(w, w.T);
+  IcpResult refine;
+  Eigen::Matrix4d step = Eigen::Matrix4d::Identity();
+  for (int round = 0; round < cfg.refine_rounds; ++round) {
+    std::vector<Eigen::Vector3d> corr = transformed(w.src, w.T);
+    for (auto& p : corr) p.z() += w.field.eval(p.x(), p.y());
+    refine = icp(corr, *w.crop_target, Eigen::Matrix4d::Identity(), cfg.icp_refine, "non-rigid refinement ICP");
+    step = refine.transform * step;
+    w.T = refine.transform * w.T;
+    w.field = fit_field(w, w.T);
+  }
+  StageRecord s;
+  s.name = "after_nonrigid";
+  if (cfg.refine_rounds > 0) {
+    s.has_icp = true;
+    s.icp = refine;
+    s.icp.transform = step;
+    s.step_world = to_world(step, w.r.origin);
+  }
+  s.total_world = to_world(w.T, w.r.origin);
+  measure(w.gc, w.T, &w.field, s);
+  s.seconds = since(t0);
+  const FieldFitStats& f = w.r.field_stats;
+  std::ostringstream note;
+  note.setf(std::ios::fixed);
+  note.precision(3);
+  note << "B-spline field, spacing " << f.spacing << " m, " << f.observations << " observations, " << f.outliers
+       << " outliers, dz in [" << f.min_dz << ", " << f.max_dz << "] m";
+  s.note = note.str();
+  w.r.stages.push_back(s);
+  log::info("non-rigid: " + gap_text(s.seam) + "; " + s.note);
+}
+
+// Final transform, field and footprint in world coordinates; quality figures and verdict.
+void finish(Work& w) {
+  FusionResult& r = w.r;
+  r.transform = to_world(w.T, r.origin);
+  r.field = w.field.empty() ? SeamField() : w.field.shifted(r.origin.x(), r.origin.y());
+  std::vector<Eigen::Vector2d> xy(w.U.size());
+  const Eigen::Matrix3d R = w.T.block<3, 3>(0, 0);
+  const Eigen::Vector3d t = w.T.block<3, 1>(0, 3);
+  for (size_t i = 0; i < w.U.size(); ++i) xy[i] = (R * w.U[i] + t).head<2>() + r.origin.head<2>();
+  r.footprint = Footprint::from_points(xy);
+
+  Quality& q = r.quality;
+  std::vector<Eigen::Vector3d> corr = transformed(w.src, w.T);
+  for (auto& p : corr) {
+    const double dz = w.field.eval(p.x(), p.y());
+    q.field_max_abs_dz = std::max(q.field_max_abs_dz, std::abs(dz));
+    p.z() += dz;
+  }
+  const double dist = w.cfg.quality.overlap_distance > 0 ? w.cfg.quality.overlap_distance
+                                                         : std::max(1.0, 2.5 * w.city_spacing);
+  q.city_spacing = w.city_spacing;
+  measure_overlap(corr, *w.crop_target, w.cfg.icp_crop.neighbours, dist, q);
+  q.seam_valid = r.stages.back().seam.valid();
+  q.seam_p95 = r.stages.back().seam.p95;
+  q.has_ambiguity = r.has_global;
+  q.ambiguity = r.global.ambiguity;
+  judge(q, w.cfg.quality);
+  std::string why;
+  for (const auto& s : q.reasons) why += (why.empty() ? "" : "; ") + s;
+  if (q.verdict == "ok")
+    log::info("verdict ok");
+  else  // told even with --quiet: a fusion not to be trusted blindly
+    log::warn(w.uav_name + ": fusion verdict " + q.verdict + " (" + why + ")");
+}
 }  // namespace
 
 FusionResult fuse(const PointCloud& uav, const PointCloud& city, const FuseConfig& cfg, const std::string& uav_name,
@@ -130,282 +474,16 @@ FusionResult fuse(const PointCloud& uav, const PointCloud& city, const FuseConfi
   if (city.empty()) throw Error(city_name, "the city cloud has no points");
   FusionResult r;
   auto t_all = Clock::now();
-
-  // --- coarse alignment by georeference ------------------------------------
-  std::string target_def = cfg.georef.target_crs.empty() ? crs_definition(city.crs) : cfg.georef.target_crs;
-  r.target_crs = cfg.georef.target_crs.empty() ? city.crs : crs_from_definition(cfg.georef.target_crs, "georef.target_crs");
-  std::string uav_def = crs_definition(uav.crs), city_def = crs_definition(city.crs);
-  if (uav_def.empty())
-    log::info(uav_name + ": no CRS; taken to be in the target frame shifted by georef.uav_offset");
-  if (city_def.empty() && !cfg.georef.target_crs.empty())
-    log::info(city_name + ": no CRS; taken to be in the target frame shifted by georef.city_offset");
-  r.uav_crs_def = uav_def.empty() || target_def.empty() ? std::string() : uav_def;
-  r.target_crs_def = target_def;
-  r.georef = std::make_shared<Georef>(r.uav_crs_def, target_def, uav_name + " -> target CRS");
-  Georef city_georef(city_def.empty() || target_def.empty() ? std::string() : city_def, target_def,
-                     city_name + " -> target CRS");
-  r.georef_description = r.georef->description();
-  r.uav_offset = Eigen::Vector3d(cfg.georef.uav_offset[0], cfg.georef.uav_offset[1], cfg.georef.uav_offset[2]);
-  const Eigen::Vector3d city_offset(cfg.georef.city_offset[0], cfg.georef.city_offset[1], cfg.georef.city_offset[2]);
-
-  std::vector<Eigen::Vector3d> uav_raw = world_points(uav);
-  std::vector<Eigen::Vector3d> uav_w = uav_raw;
-  r.georef->transform(uav_w);
-  for (auto& p : uav_w) p += r.uav_offset;
-  std::vector<Eigen::Vector3d> city_w = world_points(city);
-  city_georef.transform(city_w);
-  for (auto& p : city_w) p += city_offset;
-
-  // --- local frame and overlap ----------------------------------------------
-  Eigen::Vector2d ulo, uhi, clo, chi;
-  bbox2(uav_w, ulo, uhi);
-  bbox2(city_w, clo, chi);
-  double zmean = 0;
-  size_t zn = 0;
-  const size_t zstep = std::max<size_t>(1, uav_w.size() / 1000);
-  for (size_t i = 0; i < uav_w.size(); i += zstep, ++zn) zmean += uav_w[i].z();
-  zmean /= double(std::max<size_t>(1, zn));
-  r.origin = Eigen::Vector3d(std::round(0.5 * (ulo.x() + uhi.x())), std::round(0.5 * (ulo.y() + uhi.y())), std::round(zmean));
-  const double margin = cfg.crop_buffer;
-  if (ulo.x() > chi.x() + margin || uhi.x() < clo.x() - margin || ulo.y() > chi.y() + margin || uhi.y() < clo.y() - margin)
-    throw Error(uav_name, "no overlap with " + city_name + ": UAV extent " + extent_text(ulo, uhi) + " and city extent " +
-                              extent_text(clo, chi) + " do not meet in the target CRS");
-  for (auto& p : uav_w) p -= r.origin;  // now local
-  for (auto& p : city_w) p -= r.origin;
-  for (auto& p : uav_raw) p -= r.origin;
-  const std::vector<Eigen::Vector3d>& U = uav_w;
-  const std::vector<Eigen::Vector3d>& C = city_w;
-
-  // --- ground of both inputs (needed for the seam gap at every stage) --------
-  std::vector<size_t> ug = ground_indices(uav, cfg.ground, uav_name);
-  std::vector<size_t> cg = ground_indices(city, cfg.ground, city_name);
-  r.uav_ground_points = ug.size();
-  // City ground near the UAV (bbox + buffer + a margin for the misalignment).
-  std::vector<Eigen::Vector3d> city_ground;
-  const Eigen::Vector2d lo_l = ulo - r.origin.head<2>(), hi_l = uhi - r.origin.head<2>();
-  const double near = cfg.crop_buffer + 30.0;
-  for (size_t i : cg) {
-    const auto& p = C[i];
-    if (p.x() >= lo_l.x() - near && p.x() <= hi_l.x() + near && p.y() >= lo_l.y() - near && p.y() <= hi_l.y() + near)
-      city_ground.push_back(p);
-  }
-  if (city_ground.size() < cfg.ground.min_points)
-    throw Error(city_name, "no ground found near the UAV footprint (" + std::to_string(city_ground.size()) +
-                               " city ground points within " + std::to_string(int(near)) + " m of the UAV extent)");
-  r.city_ground_points = city_ground.size();
-  std::vector<Eigen::Vector3d> uav_ground_full;
-  uav_ground_full.reserve(ug.size());
-  for (size_t i : ug) uav_ground_full.push_back(U[i]);
-  std::vector<Eigen::Vector3d> uav_ground = voxel_downsample(uav_ground_full, cfg.ground_voxel);
-  std::vector<Eigen::Vector3d> uav_ground_raw;
-  for (size_t i : ug) uav_ground_raw.push_back(uav_raw[i]);
-  uav_ground_raw = voxel_downsample(uav_ground_raw, cfg.ground_voxel);
-
-  GroundSurface surface(city_ground, cfg.border.neighbours, 0.0);
-  r.cell = resolve_cell(cfg.border, surface);
-  surface.set_max_radius(cfg.border.max_radius > 0 ? cfg.border.max_radius : 3.0 * r.cell);
-
-  // Downsampled clouds for ICP.
-  std::vector<Eigen::Vector3d> src = voxel_downsample(U, cfg.voxel);
-  std::vector<Eigen::Vector3d> hull_pts = voxel_downsample(U, std::max(1.0, cfg.voxel));
-  GapContext gc{&uav_ground, &hull_pts, &surface, r.cell, cfg.border.band_width};
-
-  // --- stage: before coarse alignment (raw UAV coordinates read in the target frame)
-  {
-    StageRecord s;
-    s.name = "before_coarse";
-    std::vector<Eigen::Vector3d> raw_hull = voxel_downsample(uav_raw, std::max(1.0, cfg.voxel));
-    GapContext g0{&uav_ground_raw, &raw_hull, &surface, r.cell, cfg.border.band_width};
-    measure(g0, Eigen::Matrix4d::Identity(), nullptr, s);
-    s.note = "UAV coordinates as read, without georeference or offsets";
-    r.stages.push_back(s);
-  }
-  {
-    StageRecord s;
-    s.name = "after_coarse";
-    s.step_world = to_world(Eigen::Matrix4d::Identity(), r.origin);
-    measure(gc, Eigen::Matrix4d::Identity(), nullptr, s);
-    s.note = r.georef_description;
-    r.stages.push_back(s);
-    log::info("coarse (" + r.georef_description + "): " + gap_text(s.seam));
-  }
-
-  // --- step 1: ICP on the full downsampled clouds ----------------------------
-  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  {
-    auto t0 = Clock::now();
-    // City points farther than this from the UAV extent can never fall within the
-    // correspondence distance (nor can the UAV travel that far): leaving them out
-    // changes nothing but the time.
-    const double reach = *std::max_element(cfg.icp_full.distances.begin(), cfg.icp_full.distances.end()) +
-                         cfg.crop_buffer + 30.0;
-    std::vector<Eigen::Vector3d> reachable;
-    reachable.reserve(C.size());
-    for (const auto& p : C)
-      if (p.x() >= lo_l.x() - reach && p.x() <= hi_l.x() + reach && p.y() >= lo_l.y() - reach && p.y() <= hi_l.y() + reach)
-        reachable.push_back(p);
-    IcpTarget tgt(voxel_downsample(reachable, cfg.voxel_full));
-    StageRecord s;
-    s.name = "after_icp_full";
-    s.has_icp = true;
-    s.icp = icp(cfg.voxel_full == cfg.voxel ? src : voxel_downsample(U, cfg.voxel_full), tgt, T, cfg.icp_full,
-                "step 1 (ICP, full clouds)");
-    T = s.icp.transform;
-    s.step_world = to_world(T, r.origin);
-    s.total_world = s.step_world;
-    measure(gc, T, nullptr, s);
-    s.seconds = since(t0);
-    r.stages.push_back(s);
-    log::info("step 1 ICP full: fitness " + std::to_string(s.icp.fitness) + " rmse " + std::to_string(s.icp.rmse) + ", " +
-              gap_text(s.seam));
-  }
-
-  // --- step 2: crop the city to the footprint + buffer, ICP again ------------
-  std::vector<Eigen::Vector3d> city_crop_ground;
-  std::unique_ptr<IcpTarget> crop_target;
-  {
-    auto t0 = Clock::now();
-    Footprint fp = Footprint::from_points3(transformed(hull_pts, T));
-    std::vector<Eigen::Vector3d> crop;
-    for (const auto& p : C)
-      if (fp.contains_buffered(p.x(), p.y(), cfg.crop_buffer)) crop.push_back(p);
-    if (crop.size() < 10)
-      throw Error(city_name, "no overlap: only " + std::to_string(crop.size()) + " city points lie within " +
-                                 std::to_string(cfg.crop_buffer) + " m of the UAV footprint");
-    for (const auto& p : city_ground)
-      if (fp.contains_buffered(p.x(), p.y(), cfg.crop_buffer)) city_crop_ground.push_back(p);
-    crop_target = std::make_unique<IcpTarget>(voxel_downsample(crop, cfg.voxel));
-    const IcpTarget& tgt = *crop_target;
-    StageRecord s;
-    s.name = "after_icp_crop";
-    s.has_icp = true;
-    s.icp = icp(src, tgt, T, cfg.icp_crop, "step 2 (ICP, city cropped to the footprint)");
-    Eigen::Matrix4d step = s.icp.transform * T.inverse();
-    T = s.icp.transform;
-    s.step_world = to_world(step, r.origin);
-    s.total_world = to_world(T, r.origin);
-    measure(gc, T, nullptr, s);
-    s.seconds = since(t0);
-    s.note = std::to_string(crop.size()) + " city points in the crop";
-    r.stages.push_back(s);
-    log::info("step 2 ICP crop: fitness " + std::to_string(s.icp.fitness) + " rmse " + std::to_string(s.icp.rmse) + ", " +
-              gap_text(s.seam));
-  }
-
-  // --- steps 3-5: ground border ICP, x/y translation zeroed, composed ---------
-  {
-    auto t0 = Clock::now();
-    if (city_crop_ground.size() < cfg.ground.min_points)
-      throw Error(city_name, "no ground found in the city crop around the UAV footprint (" +
-                                 std::to_string(city_crop_ground.size()) + " points)");
-    std::vector<Eigen::Vector3d> g = transformed(uav_ground, T);
-    Footprint fp = Footprint::from_points3(transformed(hull_pts, T));
-    std::vector<Eigen::Vector3d> band;
-    for (const auto& p : g)
-      if (fp.in_border_band(p.x(), p.y(), cfg.border.band_width)) band.push_back(p);
-    if (band.size() < 10)
-      throw Error(uav_name, "no ground found in the border band (" + std::to_string(band.size()) +
-                                " UAV ground points within " + std::to_string(cfg.border.band_width) + " m of the footprint edge)");
-    Eigen::Vector3d c = Eigen::Vector3d::Zero();
-    for (const auto& p : band) c += p;
-    c /= double(band.size());
-    for (auto& p : band) p -= c;
-    std::vector<Eigen::Vector3d> tg = voxel_downsample(city_crop_ground, cfg.ground_voxel);
-    for (auto& p : tg) p -= c;
-    IcpTarget tgt(std::move(tg));
-    StageRecord s;
-    s.name = "after_ground";
-    s.has_icp = true;
-    s.icp = icp(band, tgt, Eigen::Matrix4d::Identity(), cfg.icp_ground, "step 4 (ICP, border-band ground)");
-    Eigen::Matrix4d T3 = s.icp.transform;  // about the band centroid
-    std::ostringstream note;
-    note.setf(std::ios::fixed);
-    note.precision(4);
-    note << "border band " << band.size() << " ground points; zeroed x/y translation " << T3(0, 3) << ", " << T3(1, 3) << " m";
-    Eigen::Matrix4d step = zero_xy_translation(T3, c);
-    T3(0, 3) = 0;
-    T3(1, 3) = 0;
-    s.icp.transform = T3;
-    T = step * T;
-    s.step_world = to_world(step, r.origin);
-    s.total_world = to_world(T, r.origin);
-    measure(gc, T, nullptr, s);
-    s.seconds = since(t0);
-    s.note = note.str();
-    r.stages.push_back(s);
-    log::info("steps 3-5 ground border: " + gap_text(s.seam));
-  }
-
-  // --- beyond the paper: non-rigid vertical field -----------------------------
-  SeamField field_local;
-  if (cfg.field.enabled) {
-    auto t0 = Clock::now();
-    auto fit = [&](const Eigen::Matrix4d& Tc) {
-      StageRecord tmp;
-      std::vector<GroundDiff> diffs;
-      Footprint fp;
-      measure(gc, Tc, nullptr, tmp, &diffs, &fp);
-      std::vector<FieldObservation> obs;
-      obs.reserve(diffs.size());
-      for (const auto& d : diffs) {
-        if (d.border_distance < -cfg.border.band_width) continue;  // far outside the footprint: not UAV ground
-        double w = d.border_distance <= cfg.border.band_width ? cfg.field.border_weight : 1.0;
-        obs.push_back({d.x, d.y, -d.gap, w * std::min(1.0, d.count / 3.0)});
-      }
-      if (obs.empty()) throw Error(uav_name, "no ground found where the UAV and city ground overlap (non-rigid step)");
-      return fit_seam_field(obs, fp.min(), fp.max(), cfg.field, &r.field_stats);
-    };
-    field_local = fit(T);
-    // Refinement: the bowl biased the rigid ICPs; with the field applied, a
-    // rigid ICP of the corrected UAV against the city crop fixes x, y and yaw,
-    // then the field is fitted again under the refined transform.
-    IcpResult refine;
-    bool refined = false;
-    Eigen::Matrix4d step = Eigen::Matrix4d::Identity();
-    for (int round = 0; round < cfg.refine_rounds; ++round) {
-      std::vector<Eigen::Vector3d> corr = transformed(src, T);
-      for (auto& p : corr) p.z() += field_local.eval(p.x(), p.y());
-      refine = icp(corr, *crop_target, Eigen::Matrix4d::Identity(), cfg.icp_refine, "non-rigid refinement ICP");
-      refined = true;
-      step = refine.transform * step;
-      T = refine.transform * T;
-      field_local = fit(T);
-    }
-    StageRecord s;
-    s.name = "after_nonrigid";
-    if (refined) {
-      s.has_icp = true;
-      s.icp = refine;
-      s.icp.transform = step;
-      s.step_world = to_world(step, r.origin);
-    }
-    s.total_world = to_world(T, r.origin);
-    measure(gc, T, &field_local, s);
-    s.seconds = since(t0);
-    std::ostringstream note;
-    note.setf(std::ios::fixed);
-    note.precision(3);
-    note << "B-spline field, spacing " << r.field_stats.spacing << " m, " << r.field_stats.observations
-         << " observations, " << r.field_stats.outliers << " outliers, dz in [" << r.field_stats.min_dz << ", "
-         << r.field_stats.max_dz << "] m";
-    s.note = note.str();
-    r.stages.push_back(s);
-    log::info("non-rigid: " + gap_text(s.seam) + "; " + s.note);
-  }
-
-  r.transform = to_world(T, r.origin);
-  r.field = field_local.empty() ? SeamField() : field_local.shifted(r.origin.x(), r.origin.y());
-  // Final footprint: hull of every corrected UAV point (world).
-  {
-    std::vector<Eigen::Vector2d> xy(U.size());
-    const Eigen::Matrix3d R = T.block<3, 3>(0, 0);
-    const Eigen::Vector3d t = T.block<3, 1>(0, 3);
-    for (size_t i = 0; i < U.size(); ++i) {
-      Eigen::Vector3d p = R * U[i] + t;
-      xy[i] = p.head<2>() + r.origin.head<2>();
-    }
-    r.footprint = Footprint::from_points(xy);
-  }
+  Work w(cfg, uav_name, city_name, r);
+  georeference(uav, city, w);
+  select_ground(uav, city, w);
+  record_coarse_stages(w);
+  global_step(w);
+  icp_full_step(w);
+  icp_crop_step(w);
+  ground_step(w);
+  nonrigid_step(w);
+  finish(w);
   log::info("fusion registration done in " + std::to_string(since(t_all)) + " s");
   return r;
 }
@@ -496,6 +574,14 @@ FusionResult fuse_files(const FuseFiles& f, const FuseConfig& cfg) {
   PointCloud uc = corrected_uav(uav, r);
   PointCloud fused = merged_cloud(city, uc, r, cfg, &ex.merge);
   ex.seconds_fuse = since(t1);
+  if (f.strict && r.quality.verdict != "ok") {
+    // The report says why; no cloud is written.
+    if (!f.report.empty()) write_report(f.report, r, ex);
+    std::string why;
+    for (const auto& s : r.quality.reasons) why += (why.empty() ? "" : "; ") + s;
+    throw Error(f.uav, "fusion verdict " + r.quality.verdict + " (--strict): " + why +
+                           (f.report.empty() ? std::string() : "; see " + f.report));
+  }
   auto t2 = Clock::now();
   // Every output or none: a failure after the first file removes what was written.
   std::vector<std::string> written;

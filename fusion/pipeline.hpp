@@ -1,9 +1,11 @@
 // terraseg-fuse: the UAV-into-city fusion pipeline.
 //
-//   georeference (PROJ) -> ICP on the full downsampled clouds -> crop the city
+//   georeference (PROJ) -> global search (surface-height grids over yaw and
+//   x/y shift, fusion/global_search.hpp) -> ICP on the full downsampled clouds -> crop the city
 //   to the UAV footprint + buffer, ICP again -> ground of both inputs -> ICP
 //   of the UAV ground in the border band against the city ground, x/y
-//   translation zeroed, composed -> non-rigid vertical seam field -> merge.
+//   translation zeroed, composed -> non-rigid vertical seam field -> quality
+//   figures and verdict (fusion/quality.hpp) -> merge.
 //
 // For the mesh engineer: fuse() returns a FusionResult; apply it to a vertex
 // given in the UAV input's world coordinates (its own CRS) with
@@ -23,9 +25,11 @@
 #include "data/core/point_cloud.hpp"
 #include "fusion/footprint.hpp"
 #include "fusion/georef.hpp"
+#include "fusion/global_search.hpp"
 #include "fusion/ground_border.hpp"
 #include "fusion/icp.hpp"
 #include "fusion/merge.hpp"
+#include "fusion/quality.hpp"
 #include "fusion/seam_field.hpp"
 
 namespace terraseg::fusion {
@@ -50,6 +54,7 @@ struct GroundConfig {
 
 struct FuseConfig {
   GeorefConfig georef;
+  GlobalConfig global;         // global search before step 1
   double voxel_full = 1.0;     // metres: ICP downsampling of both clouds for step 1
   double voxel = 0.5;          // metres: ICP downsampling of both clouds for step 2
   double ground_voxel = 0.5;   // metres: downsampling of the UAV ground (steps 4, 5 and seam gap)
@@ -63,6 +68,7 @@ struct FuseConfig {
   int refine_rounds = 1;       // non-rigid step: rigid re-registration of the field-corrected UAV, field refitted
   IcpConfig icp_refine;        // the refinement ICP
   MergeConfig merge;
+  QualityConfig quality;       // quality figures and verdict
   FuseConfig() {
     icp_full.distances = {10.0, 5.0, 2.5, 1.0};
     icp_crop.distances = {3.0, 1.5, 0.75, 0.4};
@@ -74,6 +80,7 @@ struct FuseConfig {
   template <class V>
   void visit(V& v) {
     v.section("georef", georef, "coarse alignment by georeference (PROJ)");
+    v.section("global", global, "global search before step 1 (surface-height grid correlation over yaw and x/y shift)");
     v("voxel_full", voxel_full, "voxel size in metres for downsampling both clouds before the first ICP (step 1)",
       config::positive<double>());
     v("voxel", voxel, "voxel size in metres for downsampling both clouds before the second ICP (step 2)",
@@ -91,12 +98,13 @@ struct FuseConfig {
       config::in_range<int>(0, 10));
     v.section("icp_refine", icp_refine, "the refinement ICP of the non-rigid step");
     v.section("merge", merge, "merge: city points inside the UAV footprint removed");
+    v.section("quality", quality, "quality figures and the verdict ok / suspect / failed (--strict fails on anything but ok)");
   }
 };
 
 // One stage of the pipeline as reported.
 struct StageRecord {
-  std::string name;                  // before_coarse, after_coarse, after_icp_full, after_icp_crop, after_ground, after_nonrigid
+  std::string name;                  // before_coarse, after_coarse, after_global, after_icp_full, after_icp_crop, after_ground, after_nonrigid
   bool has_icp = false;
   IcpResult icp;                     // the step's ICP (transform in the local frame, incremental)
   Eigen::Matrix4d step_world = Eigen::Matrix4d::Identity();   // this step's transform, world coords of the target CRS
@@ -122,6 +130,9 @@ struct FusionResult {
   FieldFitStats field_stats;
   double cell = 0;                           // ground-difference cell used (metres)
   size_t uav_ground_points = 0, city_ground_points = 0;
+  bool has_global = false;
+  GlobalResult global;                       // the global search (local frame)
+  Quality quality;                           // figures and verdict of the final result
 
   // A point already in the target CRS (world): rigid transform, then the vertical field.
   Eigen::Vector3d apply_aligned(const Eigen::Vector3d& target_world) const {
@@ -151,6 +162,7 @@ PointCloud merged_cloud(const PointCloud& city, const PointCloud& uav_corrected,
 // Whole-file run used by terraseg-fuse: read, fuse, write outputs (atomically) and the JSON report.
 struct FuseFiles {
   std::string uav, city, output, uav_out, report;
+  bool strict = false;  // a verdict other than ok is an error: report written, no cloud output
   std::string heatmap;  // PNG: seam-gap heat map, rigid pipeline | after the non-rigid step
 };
 FusionResult fuse_files(const FuseFiles& files, const FuseConfig& cfg);

@@ -1,8 +1,10 @@
-// terraseg-fuse --uav U --city C --output FUSED [--uav-out U2] [--report R.json] [--config C]
+// terraseg-fuse --uav U --city C --output FUSED [--uav-out U2] [--report R.json] [--strict] [--config C]
 // Registers a UAV capture onto a city model (georeference, ICP on the full
 // clouds, ICP on the city crop, ground border ICP with x/y translation zeroed,
-// non-rigid vertical seam field), merges them (one source per place) and
-// writes the fused cloud, the corrected UAV cloud and a JSON report.
+// non-rigid vertical seam field), judges the result (verdict ok / suspect /
+// failed in the report and on stderr; --strict fails on anything but ok),
+// merges them (one source per place) and writes the fused cloud, the
+// corrected UAV cloud and a JSON report.
 #include <string>
 
 #include "data/cli/cli_util.hpp"
@@ -25,6 +27,7 @@ int main(int argc, char** argv) {
     app.add_option("--output,-o", f.output, "fused point cloud (.las or .ply) with a source_id extra field");
     app.add_option("--uav-out", f.uav_out, "corrected UAV cloud, input point order (.las or .ply)");
     app.add_option("--report", f.report, "JSON report: every step's transform, fitness, RMSE, seam-gap statistics");
+    app.add_flag("--strict", f.strict, "exit non-zero unless the verdict is ok (the report is still written; no cloud is)");
     app.add_option("--heatmap", f.heatmap, "PNG seam-gap heat map: rigid pipeline | after the non-rigid step (blue: UAV ground below city ground, red: above, +-0.5 m)");
     int rc = cli::parse(app, argc, argv);
     if (rc >= 0) return rc;

@@ -15,6 +15,7 @@
 #include "fusion/icp.hpp"
 #include "fusion/merge.hpp"
 #include "fusion/pipeline.hpp"
+#include "fusion/quality.hpp"
 #include "fusion/report.hpp"
 #include "fusion/seam_field.hpp"
 #include "test_support.hpp"
@@ -143,6 +144,12 @@ FuseConfig fast_config() {
   FuseConfig c;
   c.voxel = 0.8;
   return c;
+}
+
+const StageRecord& stage(const FusionResult& r, const std::string& name) {
+  for (const auto& s : r.stages)
+    if (s.name == name) return s;
+  throw std::runtime_error("no stage " + name);
 }
 
 }  // namespace
@@ -286,15 +293,17 @@ TEST(Pipeline, RecoversRigidOffsetAndClosesTheSeam) {
   Pair p = make_pair(D, 0.8);
   FuseConfig cfg = fast_config();
   FusionResult r = fuse(p.uav, p.city, cfg);
-  ASSERT_EQ(r.stages.size(), 6u);
+  ASSERT_EQ(r.stages.size(), 7u);
   EXPECT_EQ(r.stages[0].name, "before_coarse");
-  EXPECT_EQ(r.stages[5].name, "after_nonrigid");
-  const SeamGapStats& rigid_gap = r.stages[4].seam;
-  const SeamGapStats& field_gap = r.stages[5].seam;
+  EXPECT_EQ(r.stages[2].name, "after_global");
+  EXPECT_EQ(r.stages[6].name, "after_nonrigid");
+  const SeamGapStats& rigid_gap = stage(r, "after_ground").seam;
+  const SeamGapStats& field_gap = stage(r, "after_nonrigid").seam;
   ASSERT_TRUE(rigid_gap.valid());
   EXPECT_LT(field_gap.p95, 0.10);
   EXPECT_LT(field_gap.p95, 0.5 * rigid_gap.p95);
   EXPECT_LT(field_gap.p95, r.stages[1].seam.p95);
+  EXPECT_EQ(r.quality.verdict, "ok");
   PointCloud uc = corrected_uav(p.uav, r);
   ASSERT_EQ(uc.size(), p.uav.size());
   EXPECT_LT(rmse_vs_truth(p, uc), 0.08);
@@ -307,7 +316,7 @@ TEST(Pipeline, RecoversRigidOffsetAndClosesTheSeam) {
   FuseConfig rc = cfg;
   rc.field.enabled = false;
   FusionResult rr = fuse(p.uav, p.city, rc);
-  EXPECT_EQ(rr.stages.size(), 5u);
+  EXPECT_EQ(rr.stages.size(), 6u);
   EXPECT_GT(rmse_vs_truth(p, corrected_uav(p.uav, rr)), rmse_vs_truth(p, uc));
 }
 
@@ -316,8 +325,7 @@ TEST(Pipeline, GroundStepHasNoXyTranslation) {
   Pair p = make_pair(rigid(0.0, Eigen::Vector3d(0, 0, 0.6)), 0.0);
   FuseConfig cfg = fast_config();
   FusionResult r = fuse(p.uav, p.city, cfg);
-  const StageRecord& g = r.stages[4];
-  ASSERT_EQ(g.name, "after_ground");
+  const StageRecord& g = stage(r, "after_ground");
   EXPECT_TRUE(g.has_icp);
   EXPECT_EQ(g.icp.transform(0, 3), 0.0);
   EXPECT_EQ(g.icp.transform(1, 3), 0.0);
@@ -325,7 +333,63 @@ TEST(Pipeline, GroundStepHasNoXyTranslation) {
   Eigen::Vector3d moved = r.apply_aligned(q);
   EXPECT_NEAR(moved.z() - q.z(), -0.6, 0.05);
   EXPECT_LT((moved.head<2>() - q.head<2>()).norm(), 0.05);
-  EXPECT_LT(r.stages[4].seam.p95, 0.1);
+  EXPECT_LT(g.seam.p95, 0.1);
+}
+
+TEST(GlobalSearch, RecoversOffsetsBeyondIcpReach) {
+  // 22/-18/8 m and 12 degrees: the ICP stages alone end far off and are told so; with the search, recovered.
+  Pair p = make_pair(rigid(12.0, Eigen::Vector3d(22.0, -18.0, 8.0)), 0.5);
+  FuseConfig cfg = fast_config();
+  FusionResult r = fuse(p.uav, p.city, cfg);
+  ASSERT_TRUE(r.has_global);
+  EXPECT_NEAR(r.global.yaw_deg, -12.0, 1.0);
+  EXPECT_LT(rmse_vs_truth(p, corrected_uav(p.uav, r)), 0.08);
+  EXPECT_EQ(r.quality.verdict, "ok");
+  EXPECT_LT(r.global.ambiguity, cfg.quality.ambiguity_ok);
+  cfg.global.enabled = false;
+  try {
+    FusionResult w = fuse(p.uav, p.city, cfg);
+    EXPECT_GT(rmse_vs_truth(p, corrected_uav(p.uav, w)), 1.0);
+    EXPECT_NE(w.quality.verdict, "ok") << "overlap " << w.quality.overlap_ratio << " resid " << w.quality.residual_median
+                                       << " seam " << w.quality.seam_p95 << " field " << w.quality.field_max_abs_dz
+                                       << " xy " << w.quality.xy_constraint << " rmse " << rmse_vs_truth(p, corrected_uav(p.uav, w));
+    EXPECT_FALSE(w.quality.reasons.empty());
+  } catch (const Error&) {
+    // an ICP that finds no correspondences is an explicit failure too
+  }
+}
+
+TEST(Quality, VerdictFromThresholds) {
+  QualityConfig cfg;
+  Quality q;
+  q.overlap_ratio = 0.95;
+  q.residual_median = 0.03;
+  q.seam_valid = true;
+  q.seam_p95 = 0.08;
+  q.field_max_abs_dz = 0.5;
+  q.xy_constraint = 0.3;
+  q.has_ambiguity = true;
+  q.ambiguity = 0.5;
+  judge(q, cfg);
+  EXPECT_EQ(q.verdict, "ok");
+  EXPECT_TRUE(q.reasons.empty());
+  q.xy_constraint = 0.01;  // flat: suspect, never failed by itself
+  judge(q, cfg);
+  EXPECT_EQ(q.verdict, "suspect");
+  ASSERT_EQ(q.reasons.size(), 1u);
+  EXPECT_NE(q.reasons[0].find("xy_constraint"), std::string::npos);
+  q.overlap_ratio = 0.1;
+  judge(q, cfg);
+  EXPECT_EQ(q.verdict, "failed");
+  q.overlap_ratio = 0.95;
+  q.xy_constraint = 0.3;
+  q.field_max_abs_dz = 2.1 * cfg.field_bound;
+  judge(q, cfg);
+  EXPECT_EQ(q.verdict, "failed");
+  q.field_max_abs_dz = 0.5;
+  q.seam_valid = false;  // no border ground overlap: nothing says the seam is closed
+  judge(q, cfg);
+  EXPECT_EQ(q.verdict, "failed");
 }
 
 TEST(Merge, NoCityPointInsideTheFootprint) {
@@ -441,8 +505,9 @@ TEST(Cli, FusesFilesAndReportsEveryStage) {
   EXPECT_EQ(uo.crs.epsg, 32631);
   std::ifstream is(dir.file("r.json"));
   std::string js((std::istreambuf_iterator<char>(is)), std::istreambuf_iterator<char>());
-  for (const char* k : {"before_coarse", "after_icp_full", "after_icp_crop", "after_ground", "after_nonrigid",
-                        "\"p95\"", "\"fitness\"", "\"rmse\"", "final_transform"})
+  for (const char* k : {"before_coarse", "after_global", "after_icp_full", "after_icp_crop", "after_ground", "after_nonrigid",
+                        "\"p95\"", "\"fitness\"", "\"rmse\"", "final_transform", "\"verdict\": \"ok\"", "\"overlap_ratio\"",
+                        "\"residual_median\"", "\"field_max_abs_dz\"", "\"global_search\""})
     EXPECT_NE(js.find(k), std::string::npos) << k;
 
   // The report carries everything needed to apply the fusion to other geometry (mesh vertices).
@@ -464,6 +529,18 @@ TEST(Cli, FusesFilesAndReportsEveryStage) {
   EXPECT_NE(b.err.find("no overlap"), std::string::npos) << b.err;
   EXPECT_NE(b.err.find("far.las"), std::string::npos) << b.err;
   EXPECT_FALSE(std::ifstream(dir.file("bad.las")).good());
+  // --strict: a verdict other than ok exits non-zero, says why, writes the report and no cloud.
+  test::RunResult st = test::run_binary(
+      "terraseg-fuse", {"--quiet", "--strict", "--uav", dir.file("uav.las"), "--city", dir.file("city.las"), "--output",
+                        dir.file("strict.las"), "--report", dir.file("strict.json"), "--set", "voxel=0.8", "--set",
+                        "quality.seam_p95_ok=0.0001"});
+  EXPECT_NE(st.exit_code, 0);
+  EXPECT_NE(st.err.find("verdict suspect"), std::string::npos) << st.err;
+  EXPECT_NE(st.err.find("seam_p95"), std::string::npos) << st.err;
+  EXPECT_FALSE(std::ifstream(dir.file("strict.las")).good());
+  std::ifstream sj(dir.file("strict.json"));
+  std::string sjs((std::istreambuf_iterator<char>(sj)), std::istreambuf_iterator<char>());
+  EXPECT_NE(sjs.find("\"verdict\": \"suspect\""), std::string::npos);
   test::RunResult h = test::run_binary("terraseg-fuse", {"--help-config"});
   EXPECT_EQ(h.exit_code, 0);
   EXPECT_NE(h.out.find("band_width"), std::string::npos);
@@ -511,7 +588,8 @@ TEST(RealData, MontpellierBowlAndOffsetAreRecovered) {
   for (size_t i = 0; i < uc.size(); ++i) s += (uc.world(i) - truth[i]).squaredNorm();
   EXPECT_LT(std::sqrt(s / double(uc.size())), 0.10);
   EXPECT_LT(r.stages.back().seam.p95, 0.10);
-  EXPECT_GT(r.stages[4].seam.p95, 0.2);  // the rigid pipeline leaves the bowl's seam open
+  EXPECT_GT(stage(r, "after_ground").seam.p95, 0.2);  // the rigid pipeline leaves the bowl's seam open
+  EXPECT_EQ(r.quality.verdict, "ok");
 }
 
 TEST(Pipeline, ReprojectsUavFromAnotherCrs) {
