@@ -38,7 +38,7 @@ echo "== Speed: 1M UAV points (Montpellier crop resampled) + 1M city points, $OM
 for i in 1 2 3; do
   /usr/bin/time -f "run $i: wall %e s, user %U s, max RSS %M KB" "$B/terraseg-fuse" --quiet --uav "$OUT/speed/uav.las" \
     --city "$OUT/speed/city.las" --output "$OUT/speed/fused.las" --uav-out "$OUT/speed/uav_out.las" --report "$OUT/speed/report.json"
-  grep '"seconds": {' "$OUT/speed/report.json"
+  python3 -c 'import json, sys; print("\"seconds\":", json.dumps(json.load(open(sys.argv[1]))["seconds"]))' "$OUT/speed/report.json"
 done
 "$B/terraseg-bench-fusion" evaluate --truth "$OUT/speed/truth.las" --corrected "$OUT/speed/uav_out.las"
 echo "   baseline in the same run: PCL point-to-point ICP alone on the same 2 x 1M pair"

@@ -3,6 +3,8 @@
 // the fused mesh, and terraseg-fuse-mesh end to end.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -140,7 +142,10 @@ TEST(MeshFusion, CliFuseMesh) {
   std::ifstream in(d.file("r.json"));
   std::stringstream s;
   s << in.rdbuf();
-  EXPECT_NE(s.str().find("\"seam_gap\": {\"cells\""), std::string::npos) << s.str().substr(0, 400);
+  const nlohmann::json js = nlohmann::json::parse(s.str(), nullptr, false);
+  ASSERT_FALSE(js.is_discarded()) << s.str().substr(0, 400);
+  EXPECT_TRUE(js["mesh"]["seam_gap"].contains("cells")) << s.str().substr(0, 400);
+  EXPECT_TRUE(js["registration"].contains("quality"));
   // bad input: wrong output extension, missing mesh
   r = test::run_binary("terraseg-fuse-mesh",
                        {"--uav-mesh", d.file("uav.obj"), "--city-mesh", d.file("nope.obj"), "--output", d.file("f.obj")});
