@@ -40,7 +40,7 @@ TORCH = ["torch/", "ATen/", "c10/"]
 THIRD_PARTY = {
     "data/raster": [],
     "data/core": ["Eigen/", "yaml-cpp/", "nlohmann/"],
-    "data/io": ["Eigen/"],
+    "data/io": ["Eigen/", "omp.h"],
     "data/geom": ["Eigen/", "nanoflann.hpp", "omp.h"],
     "data/label": ["Eigen/", "omp.h"],
     "data/tiles": ["Eigen/", "H5Cpp.h", "hdf5.h", "omp.h"],
@@ -50,7 +50,7 @@ THIRD_PARTY = {
     "model": ["Eigen/", "yaml-cpp/", "terraseg_git_revision.hpp"] + TORCH,
     "train": ["Eigen/", "yaml-cpp/", "png.h", "omp.h"] + TORCH,
     "infer": ["Eigen/", "omp.h"] + TORCH,
-    "fusion": ["Eigen/", "pcl/", "proj.h", "png.h", "yaml-cpp/", "nanoflann.hpp", "omp.h"],
+    "fusion": ["Eigen/", "pcl/", "proj.h", "png.h", "yaml-cpp/", "nanoflann.hpp", "omp.h", "nlohmann/"],
 }
 MAIN_EXTRA = ["data/cli/", "data/mesh/mesh_sample.hpp"]
 MAIN_THIRD_PARTY = ["CLI/"]
