@@ -6,7 +6,8 @@
 #   2. terraseg-synth (seed 7) and terraseg-infer on that synthetic scene
 #   3. terraseg-annotate on every montpellier/ tile: ground from the PMF filter
 #      (the default) and ground from the classification
-#   4. terraseg-prepare (HDF5 voxel tiles) of one montpellier/ tile, compared
+#   4. a PLY file read and written as LAS (terraseg-crop, no filter);
+#      terraseg-prepare (HDF5 voxel tiles) of one montpellier/ tile, compared
 #      with h5dump (the file bytes hold HDF5 object times)
 #   5. the terraseg-fuse reports of the Montpellier fusion benchmark
 #      (terraseg-bench-fusion run), compared as JSON values without "seconds"
@@ -49,6 +50,13 @@ for f in "$R"/montpellier/*.las; do
   run_both "annot_cls_$b" @BIN@/terraseg-annotate -q --ground-from-classification --input "$f" --output "@OUT@/annot_cls_$b.las"
   same "terraseg-annotate (ground from classification) $b" "$OUT/old/annot_cls_$b.las" "$OUT/new/annot_cls_$b.las"
 done
+
+# PLY reading (the PLY reader) through terraseg-crop to LAS, whole file.
+PLY=$R/rgb/redrocks_drone_photogrammetry.ply
+if [ -f "$PLY" ]; then
+  run_both ply_read @BIN@/terraseg-crop -q --input "$PLY" --output @OUT@/ply_read.las --bbox=-1e9,-1e9,1e9,1e9
+  same "PLY read (terraseg-crop PLY -> LAS)" "$OUT/old/ply_read.las" "$OUT/new/ply_read.las"
+fi
 
 run_both prepare @BIN@/terraseg-prepare -q -o @OUT@/tiles.h5 "$R/montpellier/77050_627755.las"
 for side in old new; do h5dump "$OUT/$side/tiles.h5" > "$OUT/$side/tiles.h5.txt" 2>&1; done
