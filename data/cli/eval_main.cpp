@@ -5,7 +5,10 @@
 // to ground / building / tree with the class map (data/classes.hpp); truth
 // codes outside the map are not scored. Prints the published table
 // (ground, building, tree, macro avg, weighted avg x precision, recall,
-// f1-score, IOU, # points) and the confusion matrix as markdown.
+// f1-score, IOU, # points) and the confusion matrix as markdown. With --mesh
+// (one per --truth, the mesh the points were sampled from), the same table by
+// face area: each face takes the majority truth and predicted class of its
+// points (face_index), weighted by its area (support in cm2).
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -18,6 +21,7 @@
 #include "data/cli/cli_util.hpp"
 #include "data/io/io.hpp"
 #include "data/label/metrics.hpp"
+#include "data/mesh/mesh_labels.hpp"
 #include "data/mesh/mesh_sample.hpp"
 
 using namespace terraseg;
@@ -26,7 +30,7 @@ int main(int argc, char** argv) {
   terraseg::enable_mesh_inputs();  // mesh inputs are sampled to points
   CLI::App app{"terraseg-eval: per-class precision / recall / F1 / IoU of a prediction against a truth cloud"};
   app.name("terraseg-eval");
-  std::vector<std::string> truth_paths, pred_paths;
+  std::vector<std::string> truth_paths, pred_paths, mesh_paths;
   std::string json_path, classes_path;
   std::string by_field;
   bool ground_errors_flag = false;
@@ -38,6 +42,12 @@ int main(int argc, char** argv) {
                  "predicted cloud, same points in the same order; repeat in the order of --truth "
                  "(the confusion matrices are summed)")
       ->required();
+  app.add_option("--mesh", mesh_paths,
+                 "the mesh the points were sampled from (repeat in the order of --truth): also score by face area "
+                 "through the points' face_index");
+  app.add_option_function<std::string>(
+      "--mesh-config", [](const std::string& path) { set_mesh_sample_defaults(config::load<MeshSampleConfig>(path)); },
+      "YAML of mesh reading and sampling options for mesh inputs and --mesh (see configs/mesh.yaml)");
   app.add_option("--json", json_path, "also write the figures and the confusion matrix as JSON here");
   app.add_option("--classes", classes_path, "class map YAML (keys ground, building, tree; see configs/classes.yaml)");
   app.add_option("--tolerance", tolerance,
@@ -59,7 +69,10 @@ int main(int argc, char** argv) {
                                        std::to_string(pred_paths.size()) + " --pred files (they pair by order)");
     ClassMap map = load_class_map(classes_path);
     auto lut = map.make_lut();
-    ConfusionMatrix cm(kNumClasses);
+    if (!mesh_paths.empty() && mesh_paths.size() != truth_paths.size())
+      throw Error("terraseg-eval", std::to_string(mesh_paths.size()) + " --mesh but " +
+                                       std::to_string(truth_paths.size()) + " --truth files (they pair by order)");
+    ConfusionMatrix cm(kNumClasses), cm_area(kNumClasses);
     GroundErrors ge;
     std::map<double, std::array<uint64_t, 4>> rows;  // by-field value -> truth ground/building/tree/ignored
     for (size_t k = 0; k < truth_paths.size(); ++k) {
@@ -91,6 +104,12 @@ int main(int argc, char** argv) {
         }
       }
       for (size_t i = 0; i < truth.size(); ++i) cm.add(lut[truth.classification[i]], lut[pred.classification[i]]);
+      if (!mesh_paths.empty()) {
+        Mesh mesh = read_mesh(mesh_paths[k], mesh_sample_defaults().read_options());
+        for (const FaceVote& v : face_area_votes(mesh, truth, pred, pred_path))
+          cm_area.add(lut[uint8_t(v.truth)], v.pred < 0 ? kNumClasses : lut[uint8_t(v.pred)],
+                      uint64_t(std::llround(v.area * 1e4)));
+      }
       if (ground_errors_flag) {
         std::vector<uint8_t> tg(truth.size()), pg(truth.size());
         for (size_t i = 0; i < truth.size(); ++i) {
@@ -117,6 +136,13 @@ int main(int argc, char** argv) {
     std::cout << markdown_table(m) << "\n" << confusion_markdown(cm) << "\n";
     std::printf("accuracy %.4f over %llu scored points (%llu truth points ignored)\n", m.accuracy,
                 (unsigned long long)m.total, (unsigned long long)m.ignored);
+    if (!mesh_paths.empty()) {
+      if (cm_area.total() == 0) throw Error(mesh_paths[0], "no face has a scored truth class");
+      Metrics ma = compute_metrics(cm_area);
+      std::cout << "\nby face area (# points = cm2 of faces):\n" << markdown_table(ma) << "\n"
+                << confusion_markdown(cm_area) << "\n";
+      std::printf("face-area accuracy %.4f over %.3f m2\n", ma.accuracy, double(ma.total) * 1e-4);
+    }
     if (ground_errors_flag)
       std::printf("\n| ground points | object points | type I (%%) | type II (%%) | total error (%%) |\n"
                   "|---|---|---|---|---|\n| %llu | %llu | %.2f | %.2f | %.2f |\n",

@@ -3,7 +3,9 @@
 // output of terraseg-mesh-sample points; points keep face_index, or labels are
 // transferred by nearest point), writes the labelled mesh(es) and
 // OUT_PREFIX_areas.json, and prints the per-class face areas.
-// Options: configs/mesh-label.yaml (MeshLabelConfig), --set key=value.
+// Options: configs/mesh-label.yaml (MeshLabelConfig), --set key=value; the
+// `sample` section starts from --mesh-config FILE (the mesh options every
+// binary takes), so one file with require_textures: false serves the whole chain.
 #include <chrono>
 #include <cstdio>
 
@@ -32,6 +34,7 @@ int main(int argc, char** argv) {
   if (rc >= 0) return rc;
   return cli::run("terraseg-mesh-label", [&]() -> int {
     MeshLabelConfig cfg;
+    cfg.sample = mesh_sample_defaults();  // --mesh-config, the file every mesh binary takes, then --config
     if (!cli::load_config(common, cfg)) return 0;
     if (!output.empty()) cfg.output = output;
     config::validate(cfg, "command line");

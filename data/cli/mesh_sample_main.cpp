@@ -3,7 +3,10 @@
 // cloud (.las or .ply) at a target density, with colours from the textures or
 // vertex colours, face normals (extra dims normal_x/y/z) and the face index of
 // every point (extra dim face_index, for terraseg-mesh-label).
-// Options: configs/mesh-sample.yaml (MeshSampleConfig), --set key=value.
+// Options: configs/mesh-sample.yaml (MeshSampleConfig), --set key=value;
+// --mesh-config FILE (the mesh options every binary takes) is the base.
+// Labelled meshes: the `labels` section carries face labels into the
+// classification (e.g. configs/mesh-sum.yaml for SUM-style PLY tiles).
 #include <chrono>
 #include <cstdio>
 
@@ -30,7 +33,7 @@ int main(int argc, char** argv) {
   int rc = cli::parse(app, argc, argv);
   if (rc >= 0) return rc;
   return cli::run("terraseg-mesh-sample", [&]() -> int {
-    MeshSampleConfig cfg;
+    MeshSampleConfig cfg = mesh_sample_defaults();  // --mesh-config, then --config
     if (density > 0) cfg.density = density;
     if (!method.empty()) cfg.method = method;
     if (!cli::load_config(common, cfg)) return 0;
@@ -45,9 +48,10 @@ int main(int argc, char** argv) {
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("mesh %s: %zu vertices, %zu faces, %zu textures, area %.3f m2\n", in.c_str(), mesh.vertex_count(),
                 mesh.face_count(), mesh.textures.size(), area);
-    std::printf("points %zu (%s, seed %llu): %.4f pts/m2 for target %.4f (%+.3f%%), rgb %s, %.2f s -> %s\n", pc.size(),
-                cfg.method.c_str(), (unsigned long long)cfg.seed, pc.size() / area, cfg.density,
-                100.0 * (pc.size() / area / cfg.density - 1.0), pc.has_rgb() ? "yes" : "no", s, out.c_str());
+    std::printf("points %zu (%s, seed %llu): %.4f pts/m2 for target %.4f (%+.3f%%), rgb %s, labels %s, %.2f s -> %s\n",
+                pc.size(), cfg.method.c_str(), (unsigned long long)cfg.seed, pc.size() / area, cfg.density,
+                100.0 * (pc.size() / area / cfg.density - 1.0), pc.has_rgb() ? "yes" : "no",
+                pc.has_classification() ? cfg.labels.source.c_str() : "no", s, out.c_str());
     return 0;
   });
 }

@@ -24,6 +24,7 @@
 #include "data/core/log.hpp"
 #include "data/mesh/mesh_b3dm.hpp"
 #include "data/mesh/mesh_gltf.hpp"
+#include "data/mesh/mesh_ply.hpp"
 
 namespace fs = std::filesystem;
 
@@ -162,6 +163,31 @@ void Mesh::bounds(Eigen::Vector3d& mn, Eigen::Vector3d& mx) const {
   mx = origin + hi.cast<double>();
 }
 
+namespace {
+// An optional column of `mine` (old length n_old) extended by `theirs` to n_new entries.
+template <class T>
+void append_column(std::vector<T>& mine, const std::vector<T>& theirs, size_t n_old, size_t n_new, const T& fill) {
+  if (mine.empty() && theirs.empty()) return;
+  mine.resize(n_old, fill);
+  if (theirs.empty()) mine.resize(n_new, fill);
+  else mine.insert(mine.end(), theirs.begin(), theirs.end());
+}
+// The same for an index column (material, group): theirs are shifted by `base`, -1 stays.
+void append_face_index(std::vector<int32_t>& mine, const std::vector<int32_t>& theirs, size_t n_old, size_t n_new,
+                       int base) {
+  if (mine.empty() && theirs.empty()) return;
+  mine.resize(n_old, -1);
+  if (theirs.empty()) mine.resize(n_new, -1);
+  else for (int32_t m : theirs) mine.push_back(m < 0 ? -1 : m + base);
+}
+}  // namespace
+
+const FaceProperty* Mesh::find_face_property(const std::string& name) const {
+  for (const auto& p : face_properties)
+    if (p.name == name) return &p;
+  return nullptr;
+}
+
 void Mesh::append(const Mesh& o) {
   if (o.vertices.empty()) return;
   const size_t nv = vertices.size(), nf = faces.size();
@@ -173,21 +199,8 @@ void Mesh::append(const Mesh& o) {
   for (const auto& v : o.vertices) vertices.push_back((v.cast<double>() + shift).cast<float>());
   for (const auto& f : o.faces)
     faces.push_back({uint32_t(f[0] + nv), uint32_t(f[1] + nv), uint32_t(f[2] + nv)});
-  // per-vertex columns
-  if (!colors.empty() || !o.colors.empty()) {
-    colors.resize(nv, Eigen::Vector4f(1, 1, 1, 1));
-    if (o.colors.empty())
-      colors.resize(vertices.size(), Eigen::Vector4f(1, 1, 1, 1));
-    else
-      colors.insert(colors.end(), o.colors.begin(), o.colors.end());
-  }
-  if (!uvs.empty() || !o.uvs.empty()) {
-    uvs.resize(nv, Eigen::Vector2f::Zero());
-    if (o.uvs.empty())
-      uvs.resize(vertices.size(), Eigen::Vector2f::Zero());
-    else
-      uvs.insert(uvs.end(), o.uvs.begin(), o.uvs.end());
-  }
+  append_column(colors, o.colors, nv, vertices.size(), Eigen::Vector4f(1, 1, 1, 1));
+  append_column(uvs, o.uvs, nv, vertices.size(), Eigen::Vector2f(0, 0));
   // materials
   const int tex_base = int(textures.size()), mat_base = int(materials.size());
   textures.insert(textures.end(), o.textures.begin(), o.textures.end());
@@ -195,12 +208,16 @@ void Mesh::append(const Mesh& o) {
     if (m.texture >= 0) m.texture += tex_base;
     materials.push_back(m);
   }
-  if (!face_material.empty() || !o.face_material.empty()) {
-    face_material.resize(nf, -1);
-    if (o.face_material.empty())
-      face_material.resize(faces.size(), -1);
-    else
-      for (int32_t m : o.face_material) face_material.push_back(m < 0 ? -1 : m + mat_base);
+  append_face_index(face_material, o.face_material, nf, faces.size(), mat_base);
+  append_face_index(face_group, o.face_group, nf, faces.size(), int(groups.size()));
+  groups.insert(groups.end(), o.groups.begin(), o.groups.end());
+  append_column(face_colors, o.face_colors, nf, faces.size(), Eigen::Vector4f(1, 1, 1, 1));
+  for (const auto& p : o.face_properties)
+    if (!find_face_property(p.name)) face_properties.push_back({p.name, std::vector<int32_t>(nf, 0)});
+  for (auto& p : face_properties) {
+    const FaceProperty* q = o.find_face_property(p.name);
+    if (q) p.values.insert(p.values.end(), q->values.begin(), q->values.end());
+    else p.values.resize(faces.size(), 0);
   }
 }
 
@@ -223,6 +240,8 @@ Mesh Mesh::subset_faces(const std::vector<size_t>& idx) const {
   m.crs = crs;
   m.materials = materials;
   m.textures = textures;
+  m.groups = groups;
+  for (const auto& p : face_properties) m.face_properties.push_back({p.name, {}});
   std::vector<int64_t> remap(vertices.size(), -1);
   for (size_t f : idx) {
     std::array<uint32_t, 3> nf;
@@ -238,6 +257,9 @@ Mesh Mesh::subset_faces(const std::vector<size_t>& idx) const {
     }
     m.faces.push_back(nf);
     if (!face_material.empty()) m.face_material.push_back(face_material[f]);
+    if (!face_colors.empty()) m.face_colors.push_back(face_colors[f]);
+    if (!face_group.empty()) m.face_group.push_back(face_group[f]);
+    for (size_t k = 0; k < face_properties.size(); ++k) m.face_properties[k].values.push_back(face_properties[k].values[f]);
   }
   return m;
 }
@@ -251,6 +273,18 @@ void Mesh::validate(const std::string& where) const {
   if (!face_material.empty() && face_material.size() != faces.size())
     throw Error(where, "mesh has " + std::to_string(face_material.size()) + " face materials for " +
                            std::to_string(faces.size()) + " faces");
+  auto per_face = [&](size_t n, const std::string& what) {
+    if (n != 0 && n != faces.size())
+      throw Error(where, "mesh has " + std::to_string(n) + " " + what + " for " + std::to_string(faces.size()) + " faces");
+  };
+  per_face(face_colors.size(), "face colours");
+  per_face(face_group.size(), "face groups");
+  for (const auto& p : face_properties)
+    if (p.values.size() != faces.size())
+      throw Error(where, "face property '" + p.name + "' has " + std::to_string(p.values.size()) + " values for " +
+                             std::to_string(faces.size()) + " faces");
+  for (int32_t g : face_group)
+    if (g >= int32_t(groups.size())) throw Error(where, "face group index out of range");
   for (size_t f = 0; f < faces.size(); ++f)
     for (uint32_t v : faces[f])
       if (v >= nv)
@@ -395,20 +429,11 @@ Mesh read_assimp(const std::string& path, MeshFormat fmt, const MeshReadOptions&
     std::string text(bytes.begin(), bytes.end()), shifted;
     if (shift_obj_vertices(text, shifted, origin)) imp.SetIOHandler(new ShiftedObjIO(path, std::move(shifted)));
   }
-  if (fmt == MeshFormat::ply) {  // "comment terraseg_origin X Y Z": vertices are local to it
-    std::ifstream in(path, std::ios::binary);
-    std::string line;
-    for (int i = 0; i < 200 && std::getline(in, line); ++i) {
-      if (line.rfind("end_header", 0) == 0) break;
-      std::istringstream ls(line);
-      std::string c, key;
-      double x, y, z;
-      if (ls >> c >> key >> x >> y >> z && c == "comment" && key == "terraseg_origin") origin = Eigen::Vector3d(x, y, z);
-    }
-  }
   const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
                          aiProcess_SortByPType;
   imp.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  // keep one aiMesh per OBJ group/object (their names are the face groups)
+  imp.SetPropertyBool(AI_CONFIG_PP_PTV_KEEP_HIERARCHY, true);
   const aiScene* sc = imp.ReadFile(path, flags);
   if (!sc) {
     std::string e = imp.GetErrorString();
@@ -488,9 +513,13 @@ Mesh read_assimp(const std::string& path, MeshFormat fmt, const MeshReadOptions&
     any_color |= sc->mMeshes[k]->HasVertexColors(0);
     any_uv |= sc->mMeshes[k]->HasTextureCoords(0);
   }
+  std::map<std::string, int32_t> group_index;
   for (unsigned k = 0; k < sc->mNumMeshes; ++k) {
     const aiMesh* am = sc->mMeshes[k];
     const uint32_t base = uint32_t(m.vertices.size());
+    const std::string gname = am->mName.C_Str();
+    auto gi = group_index.emplace(gname, int32_t(m.groups.size()));
+    if (gi.second) m.groups.push_back(gname);
     for (unsigned i = 0; i < am->mNumVertices; ++i) {
       const aiVector3D& p = am->mVertices[i];
       m.vertices.emplace_back(p.x, p.y, p.z);
@@ -517,6 +546,7 @@ Mesh read_assimp(const std::string& path, MeshFormat fmt, const MeshReadOptions&
       m.faces.push_back({base + af.mIndices[0], base + af.mIndices[1], base + af.mIndices[2]});
       const unsigned mi = am->mMaterialIndex;
       m.face_material.push_back(mi < m.materials.size() && !default_material[mi] ? int32_t(mi) : -1);
+      m.face_group.push_back(gi.first->second);
     }
   }
   // A PLY or untextured OBJ has assimp's default material only: keep it, it is harmless.
@@ -535,8 +565,8 @@ Mesh read_mesh(const std::string& path, const MeshReadOptions& opt) {
     case MeshFormat::gltf: m = read_gltf_file(path, opt); break;
     case MeshFormat::b3dm: m = read_b3dm_file(path, opt); break;
     case MeshFormat::tileset: m = read_tileset(path, opt); break;
+    case MeshFormat::ply: m = read_ply_mesh(path, opt); break;
     case MeshFormat::obj:
-    case MeshFormat::ply:
     case MeshFormat::other: m = read_assimp(path, f, opt); break;
     default: throw Error(path, "not a mesh format this build reads (OBJ, PLY, glTF, GLB, b3dm, tileset.json)");
   }
@@ -626,6 +656,14 @@ void write_mesh_obj(const Mesh& mesh, const std::string& path, const ObjWriteOpt
   out.commit();
 }
 
+namespace {
+void write_rgb8(std::ostream& o, const Eigen::Vector4f& rgba) {
+  uint8_t c[3];
+  for (int k = 0; k < 3; ++k) c[k] = uint8_t(std::lround(std::clamp(rgba[k], 0.0f, 1.0f) * 255.0f));
+  o.write(reinterpret_cast<const char*>(c), 3);
+}
+}  // namespace
+
 void write_mesh_ply(const Mesh& mesh, const std::string& path, const std::vector<FaceProperty>& props) {
   mesh.validate(path);
   for (const auto& fp : props)
@@ -645,23 +683,21 @@ void write_mesh_ply(const Mesh& mesh, const std::string& path, const std::vector
     o << "element vertex " << mesh.vertices.size() << "\n";
     o << "property float x\nproperty float y\nproperty float z\n";
     if (col) o << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+    const bool fcol = !mesh.face_colors.empty();
     o << "element face " << mesh.faces.size() << "\nproperty list uchar int vertex_indices\n";
+    if (fcol) o << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
     for (const auto& fp : props) o << "property int " << fp.name << "\n";
     o << "end_header\n";
     for (size_t i = 0; i < mesh.vertices.size(); ++i) {
       o.write(reinterpret_cast<const char*>(mesh.vertices[i].data()), 12);
-      if (col) {
-        uint8_t c[3];
-        for (int k = 0; k < 3; ++k)
-          c[k] = uint8_t(std::lround(std::clamp(mesh.colors[i][k], 0.0f, 1.0f) * 255.0f));
-        o.write(reinterpret_cast<const char*>(c), 3);
-      }
+      if (col) write_rgb8(o, mesh.colors[i]);
     }
     for (size_t f = 0; f < mesh.faces.size(); ++f) {
       uint8_t n = 3;
       o.write(reinterpret_cast<const char*>(&n), 1);
       int32_t idx[3] = {int32_t(mesh.faces[f][0]), int32_t(mesh.faces[f][1]), int32_t(mesh.faces[f][2])};
       o.write(reinterpret_cast<const char*>(idx), 12);
+      if (fcol) write_rgb8(o, mesh.face_colors[f]);
       for (const auto& fp : props) o.write(reinterpret_cast<const char*>(&fp.values[f]), 4);
     }
     if (!o) throw Error(path, "write failed");

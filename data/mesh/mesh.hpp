@@ -3,13 +3,15 @@
 // Like PointCloud, vertices are float, local to a double-precision `origin`
 // (world = origin + local), so georeferenced or ECEF coordinates lose nothing.
 // Per-vertex attributes (colour, UV) are either empty or vertices.size();
-// per-face attributes (material, label) are either empty or faces.size().
+// per-face attributes (material, colour, group, named properties such as a
+// PLY "label") are either empty or faces.size().
 //
 // UV convention: glTF's (u right, v down, (0,0) = top-left texel corner).
 // Readers of bottom-left formats (OBJ, PLY) flip v on read, writers flip back.
 //
 // Readers (read_mesh dispatches by magic bytes, then extension):
-//   OBJ (+MTL, textures), PLY with faces, other assimp formats -> assimp;
+//   PLY with faces                                             -> data/mesh/mesh_ply.hpp;
+//   OBJ (+MTL, textures), other assimp formats                 -> assimp;
 //   glTF / GLB (Draco, KHR_mesh_quantization)                 -> data/mesh_gltf.hpp;
 //   b3dm, tileset.json                                           -> data/mesh_b3dm.hpp.
 #pragma once
@@ -49,6 +51,12 @@ struct Material {
   int texture = -1;                        // index into Mesh::textures, -1 = none
 };
 
+// A named integer column over the faces (PLY face property, e.g. "label").
+struct FaceProperty {
+  std::string name;
+  std::vector<int32_t> values;
+};
+
 struct Mesh {
   Eigen::Vector3d origin{0, 0, 0};
   std::vector<Eigen::Vector3f> vertices;  // local (world - origin)
@@ -57,6 +65,12 @@ struct Mesh {
   std::vector<Eigen::Vector4f> colors;  // per vertex, 0..1 RGBA (optional)
   std::vector<Eigen::Vector2f> uvs;     // per vertex, glTF convention (optional)
   std::vector<int32_t> face_material;   // per face index into materials (optional)
+  std::vector<Eigen::Vector4f> face_colors;  // per face, 0..1 RGBA (optional; PLY face red/green/blue)
+  // Per face index into `groups` (optional): OBJ group/object names, glTF
+  // "mesh/primitive" names; -1 = none.
+  std::vector<int32_t> face_group;
+  std::vector<std::string> groups;
+  std::vector<FaceProperty> face_properties;  // named per-face integers (PLY face properties)
   std::vector<Material> materials;
   std::vector<Texture> textures;
   Crs crs;
@@ -72,17 +86,18 @@ struct Mesh {
   Eigen::Vector3f face_centroid(size_t f) const;  // local
   double total_area() const;
   void bounds(Eigen::Vector3d& min, Eigen::Vector3d& max) const;  // world; throws on empty
+  const FaceProperty* find_face_property(const std::string& name) const;  // nullptr when absent
 
-  // Appends `other` re-expressed in this origin; materials/textures are
+  // Appends `other` re-expressed in this origin; materials/textures/groups are
   // appended and re-indexed. Optional columns present in either become present
-  // (defaults: white colour, zero UV, material -1).
+  // (defaults: white colour, zero UV, material/group -1, property 0).
   void append(const Mesh& other);
   // world' = T * world (double precision, local floats recomputed around the same origin
   // moved by T).
   void transform(const Eigen::Isometry3d& T);
   void transform(const Eigen::Affine3d& T);
   void set_origin(const Eigen::Vector3d& new_origin);
-  // Mesh of the faces at `face_indices` (unused vertices dropped; materials kept).
+  // Mesh of the faces at `face_indices` (unused vertices dropped; materials and groups kept).
   Mesh subset_faces(const std::vector<size_t>& face_indices) const;
   // Throws terraseg::Error(where, ...) on bad lengths, out-of-range indices, NaN.
   void validate(const std::string& where) const;
@@ -126,12 +141,9 @@ struct ObjWriteOptions {
   std::vector<std::string> group_names;
 };
 void write_mesh_obj(const Mesh& mesh, const std::string& path, const ObjWriteOptions& opt = {});
-// PLY binary little endian: double x/y/z, uchar RGB when coloured, and any
-// face properties given (name -> one int per face), e.g. "label".
-struct FaceProperty {
-  std::string name;
-  std::vector<int32_t> values;
-};
+// PLY binary little endian: float x/y/z local to the origin comment, uchar
+// RGB when vertex-coloured, uchar face red/green/blue when face-coloured, and
+// the face properties given (name -> one int per face), e.g. "label".
 void write_mesh_ply(const Mesh& mesh, const std::string& path, const std::vector<FaceProperty>& face_props = {});
 
 // Writes `tex` as an RGBA PNG (AtomicFile).

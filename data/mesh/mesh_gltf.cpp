@@ -285,172 +285,186 @@ Texture to_texture(const tinygltf::Image& im, const std::string& name) {
   return t;
 }
 
-Mesh convert_model(const tinygltf::Model& model, const std::string& name, const MeshReadOptions& opt) {
-  for (const auto& e : model.extensionsRequired)
-    if (!supported_extensions().count(e)) throw Error(name, "glTF requires unsupported extension " + e);
-  Reader rd{model, name};
+// glTF model -> Mesh, in steps: materials (and their textures), the node
+// tree's primitives (decoded, UV-transformed), then one vertex/face list in
+// double precision around a rounded centre.
+class ModelConverter {
+ public:
+  ModelConverter(const tinygltf::Model& model, const std::string& name, const MeshReadOptions& opt)
+      : m_(model), name_(name), opt_(opt), rd_{model, name}, tex_of_image_(model.images.size(), -1) {}
 
-  // Textures: one per glTF texture (its image decoded by tinygltf/stb).
-  Mesh out;
-  std::vector<int> tex_of_image(model.images.size(), -1);
-  auto texture_index = [&](int gltf_texture) -> int {
-    if (gltf_texture < 0 || size_t(gltf_texture) >= model.textures.size()) return -1;
-    int src = model.textures[gltf_texture].source;
-    if (src < 0 || size_t(src) >= model.images.size()) return -1;
-    if (tex_of_image[src] >= 0) return tex_of_image[src];
-    const auto& im = model.images[src];
-    std::string tn = name + "#image" + std::to_string(src) + (im.uri.empty() ? "" : " (" + im.uri + ")");
-    if (im.image.empty() || im.width < 1) {
-      if (opt.require_textures) throw Error(name, "texture image " + std::to_string(src) +
-                                                      (im.uri.empty() ? "" : " '" + im.uri + "'") +
-                                                      " is missing or could not be decoded");
-      log::warn(name + ": texture image " + std::to_string(src) + " missing; using base colours");
-      return -1;
-    }
-    out.textures.push_back(to_texture(im, tn));
-    tex_of_image[src] = int(out.textures.size()) - 1;
-    return tex_of_image[src];
-  };
-  std::vector<Eigen::Matrix3d> uv_transform(model.materials.size(), Eigen::Matrix3d::Identity());
-  std::vector<int> uv_set(model.materials.size(), 0);
-  for (size_t i = 0; i < model.materials.size(); ++i) {
-    const auto& gm = model.materials[i];
-    Material mat;
-    mat.name = gm.name.empty() ? "material_" + std::to_string(i) : gm.name;
-    const auto& f = gm.pbrMetallicRoughness.baseColorFactor;
-    if (f.size() == 4) mat.base_color = Eigen::Vector4f(float(f[0]), float(f[1]), float(f[2]), float(f[3]));
-    const auto& ti = gm.pbrMetallicRoughness.baseColorTexture;
-    if (ti.index >= 0) {
-      mat.texture = texture_index(ti.index);
-      uv_set[i] = ti.texCoord;
-      uv_transform[i] = texture_transform(ti.extensions, uv_set[i]);
-    }
-    out.materials.push_back(mat);
+  Mesh convert() {
+    for (const auto& e : m_.extensionsRequired)
+      if (!supported_extensions().count(e)) throw Error(name_, "glTF requires unsupported extension " + e);
+    read_materials();
+    for (int r : root_nodes()) visit(r, Eigen::Matrix4d::Identity(), 0);
+    return assemble();
   }
 
-  std::vector<Eigen::Vector3d> world;  // all vertices in double before choosing the origin
-  const Eigen::Matrix3d Rz = gltf_y_up_to_z_up();
-  Eigen::Matrix4d up = Eigen::Matrix4d::Identity();
-  if (opt.gltf_y_up_to_z_up) up.topLeftCorner<3, 3>() = Rz;
-  // CESIUM_RTC (legacy b3dm glTF 1.0/2.0 extension): centre in the z-up frame.
-  Eigen::Vector3d rtc(0, 0, 0);
-  if (const tinygltf::Value* r = find_ext(model.extensions, "CESIUM_RTC"))
-    if (r->Has("center") && r->Get("center").ArrayLen() == 3)
-      for (int k = 0; k < 3; ++k) rtc[k] = r->Get("center").Get(k).GetNumberAsDouble();
-
-  bool any_col = false, any_uv = false;
+ private:
+  // Vertex data of one primitive with its node transform, material and group.
   struct Pending {
     PrimData d;
     Eigen::Matrix4d M;
-    int material;
-    int mode;
+    int material, mode, group;
   };
-  std::vector<Pending> prims;
+  const tinygltf::Model& m_;
+  const std::string& name_;
+  const MeshReadOptions& opt_;
+  Reader rd_;
+  Mesh out_;
+  std::vector<int> tex_of_image_;
+  std::vector<Eigen::Matrix3d> uv_transform_;
+  std::vector<int> uv_set_;
+  std::vector<Pending> prims_;
+  std::map<std::string, int> group_of_name_;
 
-  std::function<void(int, const Eigen::Matrix4d&, int)> visit = [&](int ni, const Eigen::Matrix4d& parent, int depth) {
-    if (ni < 0 || size_t(ni) >= model.nodes.size()) throw Error(name, "bad node index " + std::to_string(ni));
-    if (depth > 64) throw Error(name, "node hierarchy too deep (cycle?)");
-    const auto& node = model.nodes[ni];
-    Eigen::Matrix4d M = parent * node_matrix(node);
-    if (node.mesh >= 0) {
-      if (size_t(node.mesh) >= model.meshes.size()) throw Error(name, "bad mesh index");
-      for (const auto& p : model.meshes[node.mesh].primitives) {
-        int mode = p.mode < 0 ? TINYGLTF_MODE_TRIANGLES : p.mode;
-        if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP && mode != TINYGLTF_MODE_TRIANGLE_FAN)
-          continue;
-        Pending pp;
-        pp.M = M;
-        pp.material = p.material >= 0 && size_t(p.material) < model.materials.size() ? p.material : -1;
-        pp.mode = mode;
-        const int set = pp.material >= 0 ? uv_set[pp.material] : 0;
-        if (const tinygltf::Value* dr = find_ext(p.extensions, "KHR_draco_mesh_compression")) {
-          decode_draco(model, *dr, name, set, pp.d);
-        } else {
-          auto it = p.attributes.find("POSITION");
-          if (it == p.attributes.end()) throw Error(name, "primitive without POSITION");
-          int nc = 0;
-          auto pos = rd.accessor(it->second, nc, "POSITION");
-          if (nc != 3) throw Error(name, "POSITION must be VEC3");
-          const size_t n = pos.size() / 3;
-          pp.d.pos.resize(n);
-          for (size_t i = 0; i < n; ++i) pp.d.pos[i] = Eigen::Vector3d(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
-          auto ci = p.attributes.find("COLOR_0");
-          if (ci != p.attributes.end()) {
-            auto c = rd.accessor(ci->second, nc, "COLOR_0");
-            if ((nc != 3 && nc != 4) || c.size() / nc != n) throw Error(name, "COLOR_0 must be VEC3/VEC4 per vertex");
-            for (size_t i = 0; i < n; ++i)
-              pp.d.col.emplace_back(float(c[i * nc]), float(c[i * nc + 1]), float(c[i * nc + 2]),
-                                    nc == 4 ? float(c[i * nc + 3]) : 1.0f);
-          }
-          auto ti = p.attributes.find("TEXCOORD_" + std::to_string(set));
-          if (ti != p.attributes.end()) {
-            auto t = rd.accessor(ti->second, nc, "TEXCOORD");
-            if (nc != 2 || t.size() / 2 != n) throw Error(name, "TEXCOORD must be VEC2 per vertex");
-            for (size_t i = 0; i < n; ++i) pp.d.uv.emplace_back(float(t[i * 2]), float(t[i * 2 + 1]));
-          }
-          if (p.indices >= 0) {
-            auto idx = rd.accessor(p.indices, nc, "indices");
-            pp.d.indices.resize(idx.size());
-            for (size_t i = 0; i < idx.size(); ++i) pp.d.indices[i] = uint32_t(idx[i]);
-          } else {
-            pp.d.indices.resize(n);
-            for (size_t i = 0; i < n; ++i) pp.d.indices[i] = uint32_t(i);
-          }
-        }
-        // KHR_texture_transform baked into the UVs
-        if (pp.material >= 0 && !pp.d.uv.empty() && !uv_transform[pp.material].isIdentity()) {
-          const Eigen::Matrix3d& T = uv_transform[pp.material];
-          for (auto& t : pp.d.uv) {
-            Eigen::Vector3d r = T * Eigen::Vector3d(t.x(), t.y(), 1);
-            t = Eigen::Vector2f(float(r.x()), float(r.y()));
-          }
-        }
-        any_col |= !pp.d.col.empty();
-        any_uv |= !pp.d.uv.empty();
-        prims.push_back(std::move(pp));
+  // Texture of a glTF texture index (its image decoded by tinygltf/stb); -1 when none.
+  int texture_index(int gltf_texture) {
+    if (gltf_texture < 0 || size_t(gltf_texture) >= m_.textures.size()) return -1;
+    const int src = m_.textures[gltf_texture].source;
+    if (src < 0 || size_t(src) >= m_.images.size()) return -1;
+    if (tex_of_image_[src] >= 0) return tex_of_image_[src];
+    const auto& im = m_.images[src];
+    const std::string tn = name_ + "#image" + std::to_string(src) + (im.uri.empty() ? "" : " (" + im.uri + ")");
+    if (im.image.empty() || im.width < 1) {
+      if (opt_.require_textures)
+        throw Error(name_, "texture image " + std::to_string(src) + (im.uri.empty() ? "" : " '" + im.uri + "'") +
+                               " is missing or could not be decoded");
+      log::warn(name_ + ": texture image " + std::to_string(src) + " missing; using base colours");
+      return -1;
+    }
+    out_.textures.push_back(to_texture(im, tn));
+    tex_of_image_[src] = int(out_.textures.size()) - 1;
+    return tex_of_image_[src];
+  }
+
+  void read_materials() {
+    uv_transform_.assign(m_.materials.size(), Eigen::Matrix3d::Identity());
+    uv_set_.assign(m_.materials.size(), 0);
+    for (size_t i = 0; i < m_.materials.size(); ++i) {
+      const auto& gm = m_.materials[i];
+      Material mat;
+      mat.name = gm.name.empty() ? "material_" + std::to_string(i) : gm.name;
+      const auto& f = gm.pbrMetallicRoughness.baseColorFactor;
+      if (f.size() == 4) mat.base_color = Eigen::Vector4f(float(f[0]), float(f[1]), float(f[2]), float(f[3]));
+      const auto& ti = gm.pbrMetallicRoughness.baseColorTexture;
+      if (ti.index >= 0) {
+        mat.texture = texture_index(ti.index);
+        uv_set_[i] = ti.texCoord;
+        uv_transform_[i] = texture_transform(ti.extensions, uv_set_[i]);
+      }
+      out_.materials.push_back(mat);
+    }
+  }
+
+  // The face group of a glTF mesh: its name, else its node's, else mesh_<index>.
+  int group_of(int mesh_index, const tinygltf::Node& node) {
+    std::string g = m_.meshes[size_t(mesh_index)].name;
+    if (g.empty()) g = node.name;
+    if (g.empty()) g = "mesh_" + std::to_string(mesh_index);
+    auto it = group_of_name_.emplace(g, int(out_.groups.size()));
+    if (it.second) out_.groups.push_back(g);
+    return it.first->second;
+  }
+
+  void read_attributes(const tinygltf::Primitive& p, int set, PrimData& d) const {
+    auto it = p.attributes.find("POSITION");
+    if (it == p.attributes.end()) throw Error(name_, "primitive without POSITION");
+    int nc = 0;
+    auto pos = rd_.accessor(it->second, nc, "POSITION");
+    if (nc != 3) throw Error(name_, "POSITION must be VEC3");
+    const size_t n = pos.size() / 3;
+    d.pos.resize(n);
+    for (size_t i = 0; i < n; ++i) d.pos[i] = Eigen::Vector3d(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
+    auto ci = p.attributes.find("COLOR_0");
+    if (ci != p.attributes.end()) {
+      auto c = rd_.accessor(ci->second, nc, "COLOR_0");
+      if ((nc != 3 && nc != 4) || c.size() / nc != n) throw Error(name_, "COLOR_0 must be VEC3/VEC4 per vertex");
+      for (size_t i = 0; i < n; ++i)
+        d.col.emplace_back(float(c[i * nc]), float(c[i * nc + 1]), float(c[i * nc + 2]),
+                           nc == 4 ? float(c[i * nc + 3]) : 1.0f);
+    }
+    auto ti = p.attributes.find("TEXCOORD_" + std::to_string(set));
+    if (ti != p.attributes.end()) {
+      auto t = rd_.accessor(ti->second, nc, "TEXCOORD");
+      if (nc != 2 || t.size() / 2 != n) throw Error(name_, "TEXCOORD must be VEC2 per vertex");
+      for (size_t i = 0; i < n; ++i) d.uv.emplace_back(float(t[i * 2]), float(t[i * 2 + 1]));
+    }
+    if (p.indices >= 0) {
+      auto idx = rd_.accessor(p.indices, nc, "indices");
+      d.indices.resize(idx.size());
+      for (size_t i = 0; i < idx.size(); ++i) d.indices[i] = uint32_t(idx[i]);
+    } else {
+      d.indices.resize(n);
+      for (size_t i = 0; i < n; ++i) d.indices[i] = uint32_t(i);
+    }
+  }
+
+  void read_primitive(const tinygltf::Primitive& p, const Eigen::Matrix4d& M, int group) {
+    const int mode = p.mode < 0 ? TINYGLTF_MODE_TRIANGLES : p.mode;
+    if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP && mode != TINYGLTF_MODE_TRIANGLE_FAN)
+      return;
+    Pending pp;
+    pp.M = M;
+    pp.material = p.material >= 0 && size_t(p.material) < m_.materials.size() ? p.material : -1;
+    pp.mode = mode;
+    pp.group = group;
+    const int set = pp.material >= 0 ? uv_set_[pp.material] : 0;
+    if (const tinygltf::Value* dr = find_ext(p.extensions, "KHR_draco_mesh_compression"))
+      decode_draco(m_, *dr, name_, set, pp.d);
+    else
+      read_attributes(p, set, pp.d);
+    // KHR_texture_transform baked into the UVs
+    if (pp.material >= 0 && !pp.d.uv.empty() && !uv_transform_[pp.material].isIdentity()) {
+      const Eigen::Matrix3d& T = uv_transform_[pp.material];
+      for (auto& t : pp.d.uv) {
+        Eigen::Vector3d r = T * Eigen::Vector3d(t.x(), t.y(), 1);
+        t = Eigen::Vector2f(float(r.x()), float(r.y()));
       }
     }
+    prims_.push_back(std::move(pp));
+  }
+
+  void visit(int ni, const Eigen::Matrix4d& parent, int depth) {
+    if (ni < 0 || size_t(ni) >= m_.nodes.size()) throw Error(name_, "bad node index " + std::to_string(ni));
+    if (depth > 64) throw Error(name_, "node hierarchy too deep (cycle?)");
+    const auto& node = m_.nodes[ni];
+    const Eigen::Matrix4d M = parent * node_matrix(node);
+    if (node.mesh >= 0) {
+      if (size_t(node.mesh) >= m_.meshes.size()) throw Error(name_, "bad mesh index");
+      const int group = group_of(node.mesh, node);
+      for (const auto& p : m_.meshes[node.mesh].primitives) read_primitive(p, M, group);
+    }
     for (int c : node.children) visit(c, M, depth + 1);
-  };
-  std::vector<int> roots;
-  if (!model.scenes.empty()) {
-    int s = model.defaultScene >= 0 && size_t(model.defaultScene) < model.scenes.size() ? model.defaultScene : 0;
-    roots = model.scenes[s].nodes;
-  } else {  // no scene: every node that is nobody's child
-    std::vector<bool> child(model.nodes.size(), false);
-    for (const auto& n : model.nodes)
+  }
+
+  std::vector<int> root_nodes() const {
+    if (!m_.scenes.empty()) {
+      int s = m_.defaultScene >= 0 && size_t(m_.defaultScene) < m_.scenes.size() ? m_.defaultScene : 0;
+      return m_.scenes[s].nodes;
+    }
+    std::vector<bool> child(m_.nodes.size(), false);  // no scene: every node that is nobody's child
+    for (const auto& n : m_.nodes)
       for (int c : n.children)
         if (c >= 0 && size_t(c) < child.size()) child[c] = true;
-    for (size_t i = 0; i < model.nodes.size(); ++i)
+    std::vector<int> roots;
+    for (size_t i = 0; i < m_.nodes.size(); ++i)
       if (!child[i]) roots.push_back(int(i));
+    return roots;
   }
-  for (int r : roots) visit(r, Eigen::Matrix4d::Identity(), 0);
 
-  for (auto& pp : prims) {
-    const uint32_t base = uint32_t(world.size());
-    const Eigen::Matrix4d T = up * pp.M;
-    for (const auto& p : pp.d.pos) world.push_back(T.topLeftCorner<3, 3>() * p + T.topRightCorner<3, 1>() + rtc);
-    const size_t n = pp.d.pos.size();
-    if (any_col) {
-      if (pp.d.col.size() == n)
-        out.colors.insert(out.colors.end(), pp.d.col.begin(), pp.d.col.end());
-      else
-        out.colors.resize(world.size(), Eigen::Vector4f(1, 1, 1, 1));
-    }
-    if (any_uv) {
-      if (pp.d.uv.size() == n)
-        out.uvs.insert(out.uvs.end(), pp.d.uv.begin(), pp.d.uv.end());
-      else
-        out.uvs.resize(world.size(), Eigen::Vector2f::Zero());
-    }
+  // Faces of one primitive (triangles, strips, fans) appended with vertex offset `base`.
+  void add_faces(const Pending& pp, uint32_t base, bool flip) {
     const auto& I = pp.d.indices;
-    const bool flip = T.topLeftCorner<3, 3>().determinant() < 0;
+    const size_t n = pp.d.pos.size();
     auto add = [&](uint32_t a, uint32_t b, uint32_t c) {
-      if (a >= n || b >= n || c >= n) throw Error(name, "index out of range in a primitive");
+      if (a >= n || b >= n || c >= n) throw Error(name_, "index out of range in a primitive");
       if (a == b || b == c || a == c) return;
       if (flip) std::swap(b, c);
-      out.faces.push_back({base + a, base + b, base + c});
-      out.face_material.push_back(pp.material);
+      out_.faces.push_back({base + a, base + b, base + c});
+      out_.face_material.push_back(pp.material);
+      out_.face_group.push_back(pp.group);
     };
     if (pp.mode == TINYGLTF_MODE_TRIANGLES) {
       for (size_t i = 0; i + 2 < I.size(); i += 3) add(I[i], I[i + 1], I[i + 2]);
@@ -462,17 +476,47 @@ Mesh convert_model(const tinygltf::Model& model, const std::string& name, const 
       for (size_t i = 1; i + 1 < I.size(); ++i) add(I[0], I[i], I[i + 1]);
     }
   }
-  if (world.empty() || out.faces.empty()) throw Error(name, "glTF holds no triangles");
-  Eigen::Vector3d lo = world[0], hi = world[0];
-  for (const auto& w : world) {
-    lo = lo.cwiseMin(w);
-    hi = hi.cwiseMax(w);
+
+  // Every primitive in world coordinates (node transform, y-up -> z-up, RTC centre),
+  // then local floats around the rounded centre of the bounds.
+  Mesh assemble() {
+    Eigen::Matrix4d up = Eigen::Matrix4d::Identity();
+    if (opt_.gltf_y_up_to_z_up) up.topLeftCorner<3, 3>() = gltf_y_up_to_z_up();
+    Eigen::Vector3d rtc(0, 0, 0);  // CESIUM_RTC (legacy b3dm extension): centre in the z-up frame
+    if (const tinygltf::Value* r = find_ext(m_.extensions, "CESIUM_RTC"))
+      if (r->Has("center") && r->Get("center").ArrayLen() == 3)
+        for (int k = 0; k < 3; ++k) rtc[k] = r->Get("center").Get(k).GetNumberAsDouble();
+    bool any_col = false, any_uv = false;
+    for (const auto& pp : prims_) any_col |= !pp.d.col.empty(), any_uv |= !pp.d.uv.empty();
+    std::vector<Eigen::Vector3d> world;
+    for (const auto& pp : prims_) {
+      const uint32_t base = uint32_t(world.size());
+      const Eigen::Matrix4d T = up * pp.M;
+      for (const auto& p : pp.d.pos) world.push_back(T.topLeftCorner<3, 3>() * p + T.topRightCorner<3, 1>() + rtc);
+      const size_t n = pp.d.pos.size();
+      if (any_col) {
+        if (pp.d.col.size() == n) out_.colors.insert(out_.colors.end(), pp.d.col.begin(), pp.d.col.end());
+        else out_.colors.resize(world.size(), Eigen::Vector4f(1, 1, 1, 1));
+      }
+      if (any_uv) {
+        if (pp.d.uv.size() == n) out_.uvs.insert(out_.uvs.end(), pp.d.uv.begin(), pp.d.uv.end());
+        else out_.uvs.resize(world.size(), Eigen::Vector2f::Zero());
+      }
+      add_faces(pp, base, T.topLeftCorner<3, 3>().determinant() < 0);
+    }
+    if (world.empty() || out_.faces.empty()) throw Error(name_, "glTF holds no triangles");
+    Eigen::Vector3d lo = world[0], hi = world[0];
+    for (const auto& w : world) lo = lo.cwiseMin(w), hi = hi.cwiseMax(w);
+    out_.origin = ((lo + hi) * 0.5).array().round().matrix();
+    out_.vertices.resize(world.size());
+    for (size_t i = 0; i < world.size(); ++i) out_.vertices[i] = (world[i] - out_.origin).cast<float>();
+    out_.validate(name_);
+    return std::move(out_);
   }
-  out.origin = ((lo + hi) * 0.5).array().round().matrix();
-  out.vertices.resize(world.size());
-  for (size_t i = 0; i < world.size(); ++i) out.vertices[i] = (world[i] - out.origin).cast<float>();
-  out.validate(name);
-  return out;
+};
+
+Mesh convert_model(const tinygltf::Model& model, const std::string& name, const MeshReadOptions& opt) {
+  return ModelConverter(model, name, opt).convert();
 }
 
 // Offsets of the '{' that opens each element of the root object's array `key`.

@@ -113,6 +113,30 @@ std::vector<int32_t> face_majority_labels(const Mesh& mesh, const PointCloud& pt
   return label;
 }
 
+std::vector<FaceVote> face_area_votes(const Mesh& mesh, const PointCloud& truth, const PointCloud& pred,
+                                      const std::string& name) {
+  if (truth.size() != pred.size()) throw Error(name, "truth and prediction differ in point count");
+  const ExtraDim* fi = pred.find_extra("face_index");
+  if (!fi) fi = truth.find_extra("face_index");
+  if (!fi) throw Error(name, "scoring by face area needs the extra dim face_index (terraseg-mesh-sample output)");
+  MeshLabelConfig cfg;
+  cfg.fill_unsampled = false;
+  PointCloud t = truth, p = pred;  // both vote through the same face_index
+  for (PointCloud* c : {&t, &p})
+    if (!c->find_extra("face_index")) c->add_extra("face_index", 5, "face of the point").values = fi->values;
+  for (const PointCloud* c : {&t, &p})
+    for (double v : c->find_extra("face_index")->values)
+      if (!(v >= 0) || v >= double(mesh.faces.size()))
+        throw Error(name, "face_index " + std::to_string(v) + " is not a face of the mesh (" +
+                              std::to_string(mesh.faces.size()) + " faces)");
+  const auto tl = face_majority_labels(mesh, t, cfg, nullptr, name);
+  const auto pl = face_majority_labels(mesh, p, cfg, nullptr, name);
+  std::vector<FaceVote> out;
+  for (size_t f = 0; f < mesh.faces.size(); ++f)
+    if (tl[f] >= 0) out.push_back({tl[f], pl[f], mesh.face_area(f)});
+  return out;
+}
+
 std::string label_name(int32_t code, const ClassMap& cm) {
   if (code < 0) return "unlabelled";
   if (code == cm.out_ground) return "ground";

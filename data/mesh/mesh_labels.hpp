@@ -86,6 +86,17 @@ struct LabelAgreement {
 LabelAgreement compare_face_labels(const Mesh& mesh, const std::vector<int32_t>& pred,
                                    const std::vector<int32_t>& truth, const ClassMap& cm);
 
+// Scoring by face area (terraseg-eval --mesh): truth and predicted points
+// that correspond by order and carry face_index (terraseg-mesh-sample output
+// through terraseg-infer) vote per face; every face with a vote gets its
+// majority truth code, majority predicted code and area (m2).
+struct FaceVote {
+  int32_t truth = -1, pred = -1;
+  double area = 0;
+};
+std::vector<FaceVote> face_area_votes(const Mesh& mesh, const PointCloud& truth, const PointCloud& pred,
+                                      const std::string& name);
+
 // Writes the labelled mesh(es) per cfg.output and <prefix>_areas.json; returns the files written.
 std::vector<std::string> write_labelled_mesh(const Mesh& mesh, const std::vector<int32_t>& labels,
                                              const std::string& prefix, const MeshLabelConfig& cfg,

@@ -170,6 +170,10 @@ bool mesh_color_at(const Mesh& m, size_t f, float b0, float b1, float b2, const 
     if (mat && auto_) rgba = rgba.cwiseProduct(mat->base_color);
     return true;
   }
+  if ((auto_ || source == "face") && !m.face_colors.empty()) {
+    rgba = m.face_colors[f];
+    return true;
+  }
   if ((auto_ || source == "material") && mat) {
     rgba = mat->base_color;
     return true;
@@ -206,12 +210,14 @@ PointCloud sample_mesh(const Mesh& mesh, const MeshSampleConfig& cfg, const std:
       throw Error(name, "color source '" + cfg.color + "' requested but the mesh has none");
   }
 
+  const std::vector<int32_t> codes = face_label_codes(mesh, cfg.labels, name);
   PointCloud pc;
   pc.origin = mesh.origin;
   pc.crs = mesh.crs;
   const size_t n = samples.size();
   pc.xyz.resize(n);
   if (any_color) pc.rgb.resize(n);
+  if (!codes.empty()) pc.classification.resize(n);
   if (cfg.normals) {
     pc.add_extra("normal_x", 9, "face normal x");
     pc.add_extra("normal_y", 9, "face normal y");
@@ -238,6 +244,7 @@ PointCloud sample_mesh(const Mesh& mesh, const MeshSampleConfig& cfg, const std:
       nz->values[i] = nrm.z();
     }
     if (fi) fi->values[i] = double(s.face);
+    if (!codes.empty()) pc.classification[i] = uint8_t(codes[s.face]);
   }
   pc.validate(name);
   return pc;

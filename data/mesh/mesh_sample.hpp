@@ -13,8 +13,11 @@
 //
 // Columns: rgb (16-bit, 8-bit values * 257) from the texture (bilinear, glTF
 // UV convention, times the material base colour), else vertex colours
-// (barycentric), else the material base colour; extra dims normal_x/y/z (f32,
-// the face's geometric normal) and face_index (u32) when enabled.
+// (barycentric), else face colours (PLY face red/green/blue), else the
+// material base colour; classification from the face labels of a labelled
+// mesh (the `labels` section, data/mesh/mesh_face_labels.hpp); extra dims
+// normal_x/y/z (f32, the face's geometric normal) and face_index (u32) when
+// enabled.
 #pragma once
 #include <cstdint>
 #include <memory>
@@ -23,6 +26,7 @@
 #include "data/core/config.hpp"
 #include "data/io/io.hpp"
 #include "data/mesh/mesh.hpp"
+#include "data/mesh/mesh_face_labels.hpp"
 #include "data/core/point_cloud.hpp"
 
 namespace terraseg {
@@ -41,6 +45,7 @@ struct MeshSampleConfig {
   double tileset_max_geometric_error = 0.0;
   std::string tileset_frame = "enu";
   bool require_textures = true;
+  MeshLabelSourceConfig labels;
 
   MeshReadOptions read_options() const;
 
@@ -53,8 +58,10 @@ struct MeshSampleConfig {
     v("poisson_oversample", poisson_oversample, "poisson: candidates drawn per kept point",
       config::in_range<double>(1.5, 50.0));
     v("seed", seed, "random seed (same seed, same points)");
-    v("color", color, "point colour: auto (texture > vertex colour > material colour), texture, vertex, material, none",
-      config::one_of({"auto", "texture", "vertex", "material", "none"}));
+    v("color", color,
+      "point colour: auto (texture > vertex colour > face colour > material colour), texture, vertex, face, "
+      "material, none",
+      config::one_of({"auto", "texture", "vertex", "face", "material", "none"}));
     v("normals", normals, "store the face normal as extra dims normal_x, normal_y, normal_z");
     v("face_index", face_index, "store the index of each point's face as extra dim face_index (labels back to the mesh)");
     v("max_points", max_points, "refuse to sample more points than this (guards against a wrong density or units)",
@@ -67,7 +74,8 @@ struct MeshSampleConfig {
       "b3dm/tileset.json in ECEF: ecef keeps ECEF, enu re-expresses in the local east-north-up frame (z up)",
       config::one_of({"ecef", "enu"}));
     v("require_textures", require_textures,
-      "a material's texture file must exist (false: warn and use the material colour)");
+      "a material's texture file must exist (false: warn and use the vertex, face or material colour)");
+    v.section("labels", labels, "labelled meshes: per-face labels -> point classification (ASPRS codes)");
   }
 };
 

@@ -163,6 +163,7 @@ TEST(MeshLabels, WritersPerClassPlyGroups) {
 
 TEST(MeshLabels, ReadCloudSamplesMeshes) {
   // read_cloud / open_reader accept meshes (sampled with the process-wide options)
+  enable_mesh_inputs();
   PointCloud pc = read_cloud(asset("textured_quad.obj"));
   EXPECT_NEAR(double(pc.size()), 16 * mesh_sample_defaults().density, 1);
   EXPECT_TRUE(pc.has_rgb());
