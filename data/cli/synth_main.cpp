@@ -1,5 +1,8 @@
-// terraseg-synth --output OUT.las --seed N --style uav|aircraft [--size-m W] [--points N] [--mesh OUT.obj]
-// A procedural labelled city (ASPRS 2 ground, 6 building, 5 tree), streamed to disk.
+// terraseg-synth --output OUT.las --seed N --style uav|aircraft [--size-m W] [--points N]
+//                [--mesh OUT.obj|.ply|.glb|.gltf]
+// A procedural labelled city (ASPRS 2 ground, 6 building, 5 tree), streamed to
+// disk; --mesh also writes it as an aircraft- or UAV-style photogrammetric mesh
+// with labelled faces (data/synth/synth_mesh.hpp).
 #include <cstdio>
 
 #include "data/cli/cli_util.hpp"
@@ -9,7 +12,7 @@ using namespace terraseg;
 
 int main(int argc, char** argv) {
   return cli::run("terraseg-synth", [&]() {
-    CLI::App app("terraseg-synth: procedural labelled city point cloud (and optional OBJ mesh)", "terraseg-synth");
+    CLI::App app("terraseg-synth: procedural labelled city point cloud (and optional labelled mesh)", "terraseg-synth");
     cli::CommonOptions common;
     cli::add_common(app, common);
     std::string output, mesh, style;
@@ -20,7 +23,8 @@ int main(int argc, char** argv) {
     app.add_option("--style", style, "uav or aircraft (overrides the config's style)");
     app.add_option("--size-m", size_m, "scene side in metres (overrides size_m)");
     app.add_option("--points", points, "target number of points (overrides points)");
-    app.add_option("--mesh", mesh, "also write the scene as a vertex-coloured OBJ mesh");
+    app.add_option("--mesh", mesh,
+                   "also write the scene as a photogrammetric mesh with labelled faces (.obj, .ply, .glb or .gltf)");
     int rc = cli::parse(app, argc, argv);
     if (rc >= 0) return rc;
     SynthConfig cfg;

@@ -1,1 +1,1 @@
-terraseg_library(NAME synth DEPS terraseg_io PNG::PNG ZLIB::ZLIB)
+terraseg_library(NAME synth DEPS terraseg_io terraseg_mesh PNG::PNG ZLIB::ZLIB)

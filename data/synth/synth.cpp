@@ -5,10 +5,10 @@
 #include <cmath>
 #include <cstdio>
 
-#include "data/core/atomic_file.hpp"
 #include "data/core/error.hpp"
 #include "data/io/io.hpp"
 #include "data/core/log.hpp"
+#include "data/synth/synth_mesh.hpp"
 
 namespace terraseg {
 
@@ -474,6 +474,11 @@ int64_t SynthScene::num_buildings() const { return int64_t(impl_->buildings.size
 int64_t SynthScene::num_trees() const { return int64_t(impl_->trees.size()); }
 SynthSurface SynthScene::top(double x, double y) const { return impl_->top(x, y); }
 double SynthScene::ground_z(double x, double y) const { return impl_->terrain(x, y); }
+double SynthScene::surface_z(double x, double y) const {
+  const double z = impl_->top(x, y).z;
+  return impl_->cfg.aircraft() ? impl_->smooth_z(x, y, z) : z;
+}
+double SynthScene::road_distance(double x, double y) const { return impl_->road_dist(x, y); }
 
 PointCloud SynthScene::prototype() const {
   const SynthConfig& c = impl_->cfg;
@@ -644,46 +649,6 @@ SynthStats SynthScene::generate(const std::function<void(const PointCloud&)>& si
   return st;
 }
 
-void SynthScene::write_mesh_obj(const std::string& path) const {
-  const Impl& I = *impl_;
-  const SynthConfig& c = I.cfg;
-  const double h = c.mesh_cell;
-  const int n = std::max(2, int(std::ceil(I.W / h)) + 1);
-  AtomicFile out(path);
-  FILE* f = std::fopen(out.temp_path().c_str(), "wb");
-  if (!f) throw Error(path, "cannot create file");
-  std::vector<uint8_t> cell_cls(size_t(n - 1) * (n - 1));
-  bool ok = std::fprintf(f, "# terraseg-synth %s seed %lld, %.1f m, vertex colours, groups per class\n",
-                         c.style.c_str(), (long long)c.seed, I.W) > 0;
-  for (int j = 0; j < n && ok; ++j)
-    for (int i = 0; i < n; ++i) {
-      double x = std::min(I.W, i * h), y = std::min(I.W, j * h);
-      SynthSurface s = I.top(x, y);
-      double z = c.aircraft() ? I.smooth_z(x, y, s.z) : s.z;
-      ok &= std::fprintf(f, "v %.3f %.3f %.3f %.4f %.4f %.4f\n", c.origin_x + x, c.origin_y + y, c.origin_z + z,
-                         s.rgb[0] / 255.0, s.rgb[1] / 255.0, s.rgb[2] / 255.0) > 0;
-    }
-  for (int j = 0; j + 1 < n; ++j)
-    for (int i = 0; i + 1 < n; ++i) {
-      double x = std::min(I.W, (i + 0.5) * h), y = std::min(I.W, (j + 0.5) * h);
-      cell_cls[size_t(j) * (n - 1) + i] = I.top(x, y).asprs;
-    }
-  const uint8_t codes[3] = {2, 6, 5};
-  const char* names[3] = {"ground", "building", "tree"};
-  for (int k = 0; k < 3 && ok; ++k) {
-    ok &= std::fprintf(f, "g %s\n", names[k]) > 0;
-    for (int j = 0; j + 1 < n && ok; ++j)
-      for (int i = 0; i + 1 < n; ++i) {
-        if (cell_cls[size_t(j) * (n - 1) + i] != codes[k]) continue;
-        long a = long(j) * n + i + 1, b = a + 1, cc = a + n, dd = a + n + 1;
-        ok &= std::fprintf(f, "f %ld %ld %ld\nf %ld %ld %ld\n", a, b, dd, a, dd, cc) > 0;
-      }
-  }
-  ok &= std::fclose(f) == 0;
-  if (!ok) throw Error(path, "write failed (disk full?)");
-  out.commit();
-}
-
 PointCloud synthesize_cloud(const SynthConfig& cfg, SynthStats* stats) {
   SynthScene scene(cfg);
   PointCloud all = scene.prototype();
@@ -714,7 +679,7 @@ SynthStats synthesize_to_file(const SynthConfig& cfg, const std::string& output,
     if (!writer) throw Error(output, "the scene has no points");
     writer->close();
   }
-  if (!mesh_path.empty()) scene.write_mesh_obj(mesh_path);
+  if (!mesh_path.empty()) write_synth_mesh(scene, mesh_path);
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return st;
 }

@@ -53,7 +53,11 @@ struct SynthConfig {
   double terrain_amplitude = 3.0;             // metres
   double noise_uav = 0.03, noise_aircraft = 0.10;  // photogrammetric noise sigma (metres)
   double blur_aircraft = 1.2;                 // aircraft edge smoothing radius (metres)
-  double mesh_cell = 1.0;                     // OBJ grid spacing (metres)
+  double mesh_cell = 1.0;                     // mesh grid spacing (metres)
+  std::string mesh_labels = "asprs";          // face property "label": asprs or sum codes
+  double mesh_car_fraction = 0.3;             // road slots holding a car (mesh only)
+  bool mesh_shadows = true;                   // sun shadows darken the mesh colours
+  double mesh_hole_fraction = 0.25;           // steep faces (facades, under eaves) missing
   double origin_x = 770000.0, origin_y = 6279000.0, origin_z = 0.0;  // world position of the scene corner
   bool lambert93 = true;                      // write the EPSG:2154 WKT into LAS files
   double gen_cell = 25.0;                     // streaming cell (metres)
@@ -84,7 +88,16 @@ struct SynthConfig {
     v("noise_aircraft", noise_aircraft, "aircraft photogrammetric noise sigma (metres)", config::in_range(0.0, 5.0));
     v("blur_aircraft", blur_aircraft, "aircraft: radius of the top-surface smoothing (metres)",
       config::in_range(0.0, 20.0));
-    v("mesh_cell", mesh_cell, "--mesh: grid spacing of the OBJ surface (metres)", config::in_range(0.1, 100.0));
+    v("mesh_cell", mesh_cell, "--mesh: grid spacing of the mesh surface (metres)", config::in_range(0.1, 100.0));
+    v("mesh_labels", mesh_labels,
+      "--mesh: codes of the face property 'label': asprs (2 ground, 6 building, 5 tree, 64 vehicle) or sum "
+      "(1 ground, 2 vegetation, 3 building, 5 vehicle)",
+      config::one_of({"asprs", "sum"}));
+    v("mesh_car_fraction", mesh_car_fraction, "--mesh: fraction of road slots (6 m x 3 m) holding a car",
+      config::in_range(0.0, 1.0));
+    v("mesh_shadows", mesh_shadows, "--mesh: darken vertex colours in the sun's shadow (roofs, ground, crowns)");
+    v("mesh_hole_fraction", mesh_hole_fraction,
+      "--mesh: fraction of steep faces (facades, under eaves and crowns) left out as holes", config::in_range(0.0, 1.0));
     v("origin_x", origin_x, "world x of the scene's corner", config::in_range(-1e8, 1e8));
     v("origin_y", origin_y, "world y of the scene's corner", config::in_range(-1e8, 1e8));
     v("origin_z", origin_z, "world z offset", config::in_range(-1e5, 1e5));
@@ -127,9 +140,10 @@ class SynthScene {
   double density() const;
   int64_t num_buildings() const;
   int64_t num_trees() const;
-  // Vertex-coloured OBJ of the scene's (style-smoothed) top surface, one
-  // group per class (g ground / g building / g tree), world coordinates.
-  void write_mesh_obj(const std::string& path) const;
+  // Top surface as the style's photogrammetry shows it (aircraft: low-passed).
+  double surface_z(double x, double y) const;
+  // Distance to the nearest road edge (negative inside a road).
+  double road_distance(double x, double y) const;
 
  private:
   struct Impl;
@@ -138,7 +152,8 @@ class SynthScene {
 
 // Whole scene in memory (small scenes, tests).
 PointCloud synthesize_cloud(const SynthConfig& cfg, SynthStats* stats = nullptr);
-// Streams the scene to `output` (LAS or PLY via open_writer); optional OBJ mesh.
+// Streams the scene to `output` (LAS or PLY via open_writer); optional mesh
+// (OBJ, PLY, GLB or glTF by extension, data/synth/synth_mesh.hpp).
 SynthStats synthesize_to_file(const SynthConfig& cfg, const std::string& output, const std::string& mesh_path = "");
 
 }  // namespace terraseg

@@ -49,6 +49,13 @@ MeshLabelSourceConfig sum_labels() {
   return c;
 }
 
+MeshSampleConfig sum_sampling(double density) {
+  MeshSampleConfig sc;
+  sc.density = density;
+  sc.labels = sum_labels();
+  return sc;
+}
+
 std::vector<uint8_t> two_named_meshes_glb() {
   std::vector<uint8_t> bin;
   const float p[4][3] = {{0, 0, 0}, {1, 0, 0}, {1, 0, -1}, {0, 0, -1}};
@@ -101,9 +108,7 @@ TEST(MeshFaceLabels, PlyPropertyThroughTheSumMap) {
 
 TEST(MeshFaceLabels, SampledPointsCarryLabelsAndFaceColours) {
   Mesh m = labelled_strip();
-  MeshSampleConfig sc;
-  sc.density = 400;
-  sc.labels = sum_labels();
+  MeshSampleConfig sc = sum_sampling(400);
   PointCloud pc = sample_mesh(m, sc, "strip");
   ASSERT_TRUE(pc.has_classification());
   ASSERT_TRUE(pc.has_rgb());
@@ -158,10 +163,7 @@ TEST(MeshFaceLabels, ObjGroupsAndGltfMeshAndMaterialNames) {
 
 TEST(MeshFaceLabels, FaceAreaVotesWeighByArea) {
   Mesh m = labelled_strip();
-  MeshSampleConfig sc;
-  sc.density = 100;
-  sc.labels = sum_labels();
-  PointCloud truth = sample_mesh(m, sc, "strip");
+  PointCloud truth = sample_mesh(m, sum_sampling(100), "strip");
   PointCloud pred = truth;
   const ExtraDim* fi = pred.find_extra("face_index");
   for (size_t i = 0; i < pred.size(); ++i)  // the prediction calls the first square building

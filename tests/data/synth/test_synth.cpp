@@ -4,10 +4,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "data/io/io.hpp"
 #include "data/mesh/mesh.hpp"
+#include "data/core/error.hpp"
+#include "data/mesh/mesh_face_labels.hpp"
 #include "data/synth/synth.hpp"
+#include "data/synth/synth_mesh.hpp"
 #include "test_support.hpp"
 
 using namespace terraseg;
@@ -121,6 +125,7 @@ TEST(Synth, StreamsToLasAndWritesMesh) {
   test::TempDir dir;
   SynthConfig c = small("uav", 11, 60);
   c.gen_cell = 20;
+  c.mesh_car_fraction = 0, c.mesh_hole_fraction = 0;  // the plain grid
   SynthStats st = synthesize_to_file(c, dir.file("s.las"), dir.file("s.obj"));
   PointCloud mem = synthesize_cloud(c);
   PointCloud f = read_cloud(dir.file("s.las"));
@@ -131,8 +136,9 @@ TEST(Synth, StreamsToLasAndWritesMesh) {
   for (size_t i = 0; i < f.size(); i += 37) EXPECT_LT((f.world(i) - mem.world(i)).norm(), 0.002);
   Mesh m = read_mesh(dir.file("s.obj"));
   int n = int(std::ceil(60 / c.mesh_cell)) + 1;
-  EXPECT_EQ(m.vertex_count(), size_t(n) * n);
+  EXPECT_GE(m.vertex_count(), size_t(n) * n);  // vertices on a group border are read once per group
   EXPECT_EQ(m.face_count(), size_t(n - 1) * (n - 1) * 2);
+  EXPECT_EQ(m.groups.size(), 3u);
   EXPECT_EQ(m.colors.size(), m.vertex_count());
   std::ifstream obj(dir.file("s.obj"));
   std::string line;
@@ -156,4 +162,62 @@ TEST(Synth, CliWritesFilesThatInfoReads) {
   EXPECT_NE(bad.exit_code, 0);
   EXPECT_NE(bad.err.find("style"), std::string::npos) << bad.err;
   EXPECT_FALSE(std::filesystem::exists(dir.file("x.las")));
+}
+
+TEST(Synth, PhotogrammetricMeshesWithLabelledFacesAndDefects) {
+  test::TempDir dir;
+  SynthConfig c = small("aircraft", 5, 60);
+  c.mesh_car_fraction = 1.0;  // every road slot
+  SynthScene scene(c);
+  Mesh m = synth_surface_mesh(scene);
+  ASSERT_FALSE(m.empty());
+  const FaceProperty* lab = m.find_face_property("label");
+  ASSERT_NE(lab, nullptr);
+  ASSERT_EQ(m.face_group.size(), m.face_count());
+  ASSERT_EQ(m.face_colors.size(), m.face_count());
+  std::map<int, size_t> by_code;
+  for (size_t f = 0; f < m.face_count(); ++f) {
+    const std::string& g = m.groups[size_t(m.face_group[f])];
+    const int expect = g == "ground" ? 2 : g == "building" ? 6 : g == "tree" ? 5 : 64;
+    ASSERT_EQ(lab->values[f], expect) << g;
+    by_code[expect]++;
+  }
+  for (int code : {2, 5, 6, 64}) EXPECT_GT(by_code[code], 0u) << code;
+  // holes: fewer faces than the full grid, none of them flat ground
+  const int n = int(std::ceil(60 / c.mesh_cell)) + 1;
+  EXPECT_LT(m.face_count(), size_t(n - 1) * (n - 1) * 2);
+  c.mesh_hole_fraction = 0;
+  Mesh full = synth_surface_mesh(SynthScene(c));
+  EXPECT_EQ(full.face_count(), size_t(n - 1) * (n - 1) * 2);
+  // shadows: some vertices darker than without them
+  c.mesh_shadows = false;
+  Mesh lit = synth_surface_mesh(SynthScene(c));
+  size_t darker = 0;
+  for (size_t v = 0; v < lit.colors.size(); ++v) darker += full.colors[v][1] < lit.colors[v][1] - 0.01f;
+  EXPECT_GT(darker, lit.colors.size() / 50);
+  EXPECT_LT(darker, lit.colors.size() / 2);
+  // SUM codes, and every format reads back with its labels
+  c.mesh_labels = "sum";
+  SynthScene sum_scene(c);
+  for (const std::string ext : {".ply", ".glb", ".gltf", ".obj"}) {
+    const std::string path = dir.file("m" + ext);
+    write_synth_mesh(sum_scene, path);
+    Mesh r = read_mesh(path);
+    EXPECT_EQ(r.face_count(), full.face_count()) << ext;
+    Eigen::Vector3d lo, hi;
+    r.bounds(lo, hi);
+    EXPECT_NEAR(lo.x(), c.origin_x, 1e-3) << ext;
+    EXPECT_NEAR(hi.y(), c.origin_y + 60, 1e-3) << ext;
+    MeshLabelSourceConfig lc;
+    lc.source = "auto";
+    lc.map = ext == ".ply" ? std::vector<std::string>{"1=2", "2=5", "3=6", "5=64"}
+                           : std::vector<std::string>{"ground=2", "tree=5", "building=6", "vehicle=64"};
+    auto codes = face_label_codes(r, lc, path);
+    std::map<int, size_t> counts;
+    for (int32_t k : codes) counts[k]++;
+    EXPECT_EQ(counts[6], std::count(full.find_face_property("label")->values.begin(),
+                                    full.find_face_property("label")->values.end(), 6))
+        << ext;
+  }
+  EXPECT_THROW(write_synth_mesh(sum_scene, dir.file("m.stl")), Error);
 }
