@@ -36,8 +36,16 @@ noise_uav: 0.03
 noise_aircraft: 0.1
 # aircraft: radius of the top-surface smoothing (metres)
 blur_aircraft: 1.2
-# --mesh: grid spacing of the OBJ surface (metres)
+# --mesh: grid spacing of the mesh surface (metres)
 mesh_cell: 1
+# --mesh: codes of the face property 'label': asprs (2 ground, 6 building, 5 tree, 64 vehicle) or sum (1 ground, 2 vegetation, 3 building, 5 vehicle)
+mesh_labels: "asprs"
+# --mesh: fraction of road slots (6 m x 3 m) holding a car
+mesh_car_fraction: 0.3
+# --mesh: darken vertex colours in the sun's shadow (roofs, ground, crowns)
+mesh_shadows: true
+# --mesh: fraction of steep faces (facades, under eaves and crowns) left out as holes
+mesh_hole_fraction: 0.25
 # world x of the scene's corner
 origin_x: 770000
 # world y of the scene's corner
