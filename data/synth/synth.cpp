@@ -135,6 +135,26 @@ const char* kLambert93 =
     "PARAMETER[\"standard_parallel_2\",44],PARAMETER[\"false_easting\",700000],PARAMETER[\"false_northing\",6600000],"
     "UNIT[\"metre\",1,AUTHORITY[\"EPSG\",\"9001\"]],AXIS[\"Easting\",EAST],AXIS[\"Northing\",NORTH],"
     "AUTHORITY[\"EPSG\",\"2154\"]]";
+
+// Collects a streaming cell's points: photogrammetric noise, clipping to the
+// scene square, class counts.
+struct Emitter {
+  PointCloud& chunk;
+  SynthStats& st;
+  double sigma, W;
+  void operator()(double x, double y, double z, uint8_t cls, const std::array<uint8_t, 3>& rgb, Rng& r) {
+    x += r.normal() * sigma * 0.5;
+    y += r.normal() * sigma * 0.5;
+    if (x < 0 || y < 0 || x > W || y > W) return;  // the scene is clipped to its square
+    z += r.normal() * sigma;
+    chunk.xyz.emplace_back(float(x), float(y), float(z));
+    chunk.classification.push_back(cls);
+    chunk.rgb.push_back({uint16_t(rgb[0] * 257), uint16_t(rgb[1] * 257), uint16_t(rgb[2] * 257)});
+    if (cls == 2) st.ground++;
+    else if (cls == 6) st.building++;
+    else st.tree++;
+  }
+};
 }  // namespace
 
 struct SynthScene::Impl {
@@ -235,7 +255,24 @@ struct SynthScene::Impl {
     return s / w;
   }
 
+  // The scene, in steps (each draws from the given generator in a fixed order).
   void build(const SynthConfig& c);
+  void make_terrain(Rng& rng);
+  void make_streets(Rng& rng, std::vector<double>& pos, std::vector<double>& width);
+  void add_tree(double x, double y, double r, double h, Rng& rr);
+  void street_trees(double x0, double y0, double x1, double y1, Rng& br);
+  void park(double x0, double y0, double x1, double y1, Rng& br);
+  void plaza(double x0, double y0, double x1, double y1, Rng& br);
+  void built_block(double x0, double y0, double x1, double y1, Rng& br);
+  void lot(double lx0, double ly0, double lx1, double ly1, Rng& br);
+  bool footprint(double lx0, double ly0, double lx1, double ly1, bool tower, Rng& br, Building& b);
+  void height_and_roof(bool tower, bool mid, Rng& br, Building& b) const;
+  void bounds_and_base(Building& b) const;
+  static void colours(Rng& br, Building& b);
+  // Points of one streaming cell, by surface.
+  void top_points(double x0, double y0, double x1, double y1, int64_t n, Rng& r, Emitter& emit) const;
+  void facade_points(const Building& b, Rng& r, Emitter& emit) const;
+  void tree_points(const Tree& t, Rng& r, Emitter& emit) const;
   void register_index();
   int home(double x, double y) const {
     int i = std::clamp(int(x / cfg.gen_cell), 0, gn - 1), j = std::clamp(int(y / cfg.gen_cell), 0, gn - 1);
@@ -243,51 +280,197 @@ struct SynthScene::Impl {
   }
 };
 
-void SynthScene::Impl::build(const SynthConfig& c) {
-  cfg = c;
-  W = c.size_m;
-  Rng rng(uint64_t(c.seed) * 1315423911ULL + 17);
+void SynthScene::Impl::make_terrain(Rng& rng) {
   for (int k = 0; k < 3; ++k) {
-    ta[k] = c.terrain_amplitude * (k == 0 ? 0.6 : 0.25) * rng.range(0.6, 1.0);
+    ta[k] = cfg.terrain_amplitude * (k == 0 ? 0.6 : 0.25) * rng.range(0.6, 1.0);
     tl[k] = (k == 0 ? rng.range(250, 500) : rng.range(90, 220));
     tp[k] = rng.range(0, 2 * kPi);
     tdir[k] = rng.range(0, kPi);
   }
-  // Street grid.
-  auto streets = [&](std::vector<double>& pos, std::vector<double>& width) {
-    double p = rng.range(0.2, 0.8) * c.block_min;
-    while (p < W + c.block_max) {
-      pos.push_back(p);
-      width.push_back(rng.range(c.road_min, std::max(c.road_min, c.road_max)));
-      p += rng.range(c.block_min, std::max(c.block_min, c.block_max));
+}
+
+void SynthScene::Impl::make_streets(Rng& rng, std::vector<double>& pos, std::vector<double>& width) {
+  double p = rng.range(0.2, 0.8) * cfg.block_min;
+  while (p < W + cfg.block_max) {
+    pos.push_back(p);
+    width.push_back(rng.range(cfg.road_min, std::max(cfg.road_min, cfg.road_max)));
+    p += rng.range(cfg.block_min, std::max(cfg.block_min, cfg.block_max));
+  }
+}
+
+void SynthScene::Impl::add_tree(double x, double y, double r, double h, Rng& rr) {
+  if (x < -5 || y < -5 || x > W + 5 || y > W + 5) return;
+  Tree t;
+  t.cx = x, t.cy = y, t.r = r;
+  t.top = h;
+  double crown_h = std::min(h - 1.0, std::max(2.0, rr.range(0.7, 1.3) * 1.6 * r));
+  t.bottom = std::max(0.8, h - crown_h);
+  t.ground = terrain(x, y);
+  t.lump_a = rr.range(0.03, 0.12), t.lump_p = rr.range(0, 2 * kPi);
+  t.lump_b = rr.range(0.0, 0.06), t.lump_q = rr.range(0, 2 * kPi);
+  std::array<uint8_t, 3> g = {c8(rr.range(50, 100)), c8(rr.range(85, 140)), c8(rr.range(22, 52))};
+  double m = rr.range(0.3, 0.5);  // drawn in both styles so the layout is the same for a seed
+  if (cfg.aircraft()) {
+    // aircraft imagery: blurred textures blend crowns with shadow and ground (greyer, bluer)
+    g = {c8(g[0] * (1 - m) + 105 * m), c8(g[1] * (1 - m) + 110 * m), c8(g[2] * (1 - m) + 112 * m)};
+  }
+  t.rgb = g;
+  trees.push_back(t);
+}
+
+void SynthScene::Impl::street_trees(double x0, double y0, double x1, double y1, Rng& br) {
+  for (int side = 0; side < 4; ++side) {
+    if (br.u() >= cfg.street_tree_fraction) continue;
+    double spacing = br.range(7, 12), r = br.range(2.0, 3.8), h = br.range(7, 14);
+    bool horiz = side < 2;
+    double a0 = horiz ? x0 : y0, a1 = horiz ? x1 : y1;
+    for (double a = a0 + spacing / 2; a < a1; a += spacing) {
+      double off = -1.0;  // on the sidewalk edge
+      double x = horiz ? a : (side == 2 ? x0 + off : x1 - off);
+      double y = horiz ? (side == 0 ? y0 + off : y1 - off) : a;
+      add_tree(x, y, r * br.range(0.85, 1.15), h * br.range(0.9, 1.1), br);
     }
-  };
-  streets(road_x, road_wx);
-  streets(road_y, road_wy);
+  }
+}
+
+void SynthScene::Impl::park(double x0, double y0, double x1, double y1, Rng& br) {
+  // a forest patch of overlapping trees, or lawn with clumps
+  bool forest = br.u() < 0.6;
+  double area = (x1 - x0) * (y1 - y0);
+  int n = int(area / (forest ? 35.0 : 200.0));
+  for (int k = 0; k < n; ++k) {
+    double r = forest ? br.range(2.5, 6.0) : br.range(2.0, 5.0);
+    add_tree(br.range(x0 + 2, x1 - 2), br.range(y0 + 2, y1 - 2), r, br.range(8, 22) * (r / 4.0 + 0.4) / 1.4, br);
+  }
+}
+
+void SynthScene::Impl::plaza(double x0, double y0, double x1, double y1, Rng& br) {
+  plazas.push_back({x0 - 2.5, y0 - 2.5, x1 + 2.5, y1 + 2.5});
+  int n = br.irange(0, 4);
+  for (int k = 0; k < n; ++k)
+    add_tree(br.range(x0 + 3, x1 - 3), br.range(y0 + 3, y1 - 3), br.range(2, 4), br.range(6, 12), br);
+}
+
+// Footprint in the lot: a rectangle (rotated sometimes), an L-shape's wing; false when the lot is too small.
+bool SynthScene::Impl::footprint(double lx0, double ly0, double lx1, double ly1, bool tower, Rng& br, Building& b) {
+  double lot_w = lx1 - lx0, lot_h = ly1 - ly0;
+  double inset = br.range(1.0, 3.5);
+  double fw = lot_w - 2 * inset, fh = lot_h - 2 * inset;
+  if (fw < 5 || fh < 5) return false;
+  if (tower) {
+    double s = std::min(fw, fh) * br.range(0.6, 1.0);
+    fw = std::min(fw, s * br.range(1.0, 1.4)), fh = std::min(fh, s);
+  }
+  double cx = 0.5 * (lx0 + lx1) + br.range(-0.5, 0.5) * (lot_w - 2 * inset - fw),
+         cy = 0.5 * (ly0 + ly1) + br.range(-0.5, 0.5) * (lot_h - 2 * inset - fh);
+  double ang = br.u() < 0.15 ? br.range(-0.35, 0.35) : 0.0;
+  Rect main{cx, cy, fw / 2, fh / 2, std::cos(ang), std::sin(ang)};
+  if (ang != 0) {  // rotated footprints must stay inside the lot
+    main.hx *= 0.8, main.hy *= 0.8;
+  }
+  b.parts.push_back(main);
+  double shape = br.u();
+  if (!tower && shape < 0.3 && fw > 12 && fh > 12) {
+    // L-shape: shrink the main part and add a wing
+    Rect& m = b.parts[0];
+    double wing_w = m.hx * br.range(0.6, 1.0), wing_d = m.hy * br.range(0.8, 1.4);
+    m.hy *= 0.55;
+    m.cy -= m.hy * 0.8;
+    Rect wing{m.cx - m.c * (m.hx - wing_w / 2) * (br.u() < 0.5 ? 1 : -1), m.cy + m.hy + wing_d / 2 - 0.5,
+              wing_w / 2, wing_d / 2, m.c, m.s};
+    if (ang != 0) wing.cx = m.cx, wing.cy = m.cy + (m.hy + wing_d / 2) * m.c;
+    b.parts.push_back(wing);
+  }
+  return true;
+}
+
+void SynthScene::Impl::height_and_roof(bool tower, bool mid, Rng& br, Building& b) const {
+  if (tower) {
+    b.eave = br.range(25, cfg.max_height);
+    b.roof = kFlat;
+  } else if (mid) {
+    b.eave = br.range(10, 25);
+    b.roof = br.u() < 0.65 ? kFlat : kHip;
+  } else {
+    b.eave = br.range(3.5, 10);
+    double rr = br.u();
+    b.roof = rr < 0.35 ? kFlat : (rr < 0.7 ? kGable : kHip);
+  }
+  b.pitch = b.roof == kFlat ? 0.0 : br.range(0.35, 0.9);
+}
+
+void SynthScene::Impl::bounds_and_base(Building& b) const {
+  b.base = 1e300;
+  b.x0 = b.y0 = 1e300, b.x1 = b.y1 = -1e300;
+  for (const Rect& p : b.parts) {
+    double a0, b0, a1, b1;
+    p.bbox(a0, b0, a1, b1);
+    b.x0 = std::min(b.x0, a0), b.y0 = std::min(b.y0, b0), b.x1 = std::max(b.x1, a1), b.y1 = std::max(b.y1, b1);
+    for (int k = 0; k < 4; ++k) {
+      double qx, qy;
+      p.corner(k, qx, qy);
+      b.base = std::min(b.base, terrain(qx, qy));
+    }
+  }
+}
+
+void SynthScene::Impl::colours(Rng& br, Building& b) {
+  double rc = br.u();
+  if (rc < 0.5) b.roof_rgb = {c8(br.range(150, 195)), c8(br.range(70, 105)), c8(br.range(45, 75))};
+  else if (rc < 0.85) {
+    double g = br.range(100, 150);
+    b.roof_rgb = {c8(g), c8(g + br.range(-4, 4)), c8(g + br.range(0, 10))};
+  } else {
+    double g = br.range(55, 80);
+    b.roof_rgb = {c8(g), c8(g), c8(g + 5)};
+  }
+  double wc = br.range(165, 225);
+  b.wall_rgb = {c8(wc), c8(wc - br.range(5, 20)), c8(wc - br.range(15, 45))};
+}
+
+// One lot: a yard with a tree, or a building (footprint, height and roof, colours).
+void SynthScene::Impl::lot(double lx0, double ly0, double lx1, double ly1, Rng& br) {
+  if (br.u() < 0.12) {  // empty lot / yard with a tree
+    add_tree(br.range(lx0 + 2, lx1 - 2), br.range(ly0 + 2, ly1 - 2), br.range(2, 5), br.range(6, 15), br);
+    return;
+  }
+  Building b;
+  double hr = br.u();
+  bool tower = hr < cfg.tower_fraction;
+  bool mid = hr < cfg.tower_fraction + 0.3;
+  if (!footprint(lx0, ly0, lx1, ly1, tower, br, b)) return;
+  height_and_roof(tower, mid, br, b);
+  bounds_and_base(b);
+  if (b.x1 < 0 || b.y1 < 0 || b.x0 > W || b.y0 > W) return;
+  colours(br, b);
+  buildings.push_back(b);
+}
+
+// Built block: lots along x, in two rows when the block is deep.
+void SynthScene::Impl::built_block(double x0, double y0, double x1, double y1, Rng& br) {
+  double x = x0;
+  while (x < x1 - 8) {
+    double lw = std::min(x1 - x, br.range(14, 34));
+    if (x1 - (x + lw) < 8) lw = x1 - x;
+    double lx0 = x, lx1 = x + lw;
+    x += lw;
+    int rows = (y1 - y0) > 40 ? 2 : 1;
+    for (int rw = 0; rw < rows; ++rw) lot(lx0, y0 + (y1 - y0) * rw / rows, lx1, y0 + (y1 - y0) * (rw + 1) / rows, br);
+  }
+}
+
+void SynthScene::Impl::build(const SynthConfig& c) {
+  cfg = c;
+  W = c.size_m;
+  Rng rng(uint64_t(c.seed) * 1315423911ULL + 17);
+  make_terrain(rng);
+  make_streets(rng, road_x, road_wx);
+  make_streets(rng, road_y, road_wy);
   // Blocks between streets (plus the partial ones at the scene border).
   std::vector<double> bx = {-c.block_max}, by = {-c.block_max};
   std::vector<double> bwx = {0}, bwy = {0};
   for (size_t i = 0; i < road_x.size(); ++i) bx.push_back(road_x[i]), bwx.push_back(road_wx[i]);
   for (size_t i = 0; i < road_y.size(); ++i) by.push_back(road_y[i]), bwy.push_back(road_wy[i]);
-  auto add_tree = [&](double x, double y, double r, double h, Rng& rr) {
-    if (x < -5 || y < -5 || x > W + 5 || y > W + 5) return;
-    Tree t;
-    t.cx = x, t.cy = y, t.r = r;
-    t.top = h;
-    double crown_h = std::min(h - 1.0, std::max(2.0, rr.range(0.7, 1.3) * 1.6 * r));
-    t.bottom = std::max(0.8, h - crown_h);
-    t.ground = terrain(x, y);
-    t.lump_a = rr.range(0.03, 0.12), t.lump_p = rr.range(0, 2 * kPi);
-    t.lump_b = rr.range(0.0, 0.06), t.lump_q = rr.range(0, 2 * kPi);
-    std::array<uint8_t, 3> g = {c8(rr.range(50, 100)), c8(rr.range(85, 140)), c8(rr.range(22, 52))};
-    double m = rr.range(0.3, 0.5);  // drawn in both styles so the layout is the same for a seed
-    if (cfg.aircraft()) {
-      // aircraft imagery: blurred textures blend crowns with shadow and ground (greyer, bluer)
-      g = {c8(g[0] * (1 - m) + 105 * m), c8(g[1] * (1 - m) + 110 * m), c8(g[2] * (1 - m) + 112 * m)};
-    }
-    t.rgb = g;
-    trees.push_back(t);
-  };
   for (size_t i = 0; i + 1 < bx.size(); ++i)
     for (size_t j = 0; j + 1 < by.size(); ++j) {
       double x0 = bx[i] + bwx[i] / 2 + 2.5, x1 = bx[i + 1] - bwx[i + 1] / 2 - 2.5;
@@ -296,124 +479,10 @@ void SynthScene::Impl::build(const SynthConfig& c) {
       if (x1 < 0 || y1 < 0 || x0 > W || y0 > W) continue;
       Rng br(uint64_t(c.seed) * 7919 + i * 100003 + j * 17);
       double kind = br.u();
-      // street tree rows on the block's sides
-      for (int side = 0; side < 4; ++side) {
-        if (br.u() >= c.street_tree_fraction) continue;
-        double spacing = br.range(7, 12), r = br.range(2.0, 3.8), h = br.range(7, 14);
-        bool horiz = side < 2;
-        double a0 = horiz ? x0 : y0, a1 = horiz ? x1 : y1;
-        for (double a = a0 + spacing / 2; a < a1; a += spacing) {
-          double off = -1.0;  // on the sidewalk edge
-          double x = horiz ? a : (side == 2 ? x0 + off : x1 - off);
-          double y = horiz ? (side == 0 ? y0 + off : y1 - off) : a;
-          add_tree(x, y, r * br.range(0.85, 1.15), h * br.range(0.9, 1.1), br);
-        }
-      }
-      if (kind < c.park_fraction) {
-        // park: a forest patch of overlapping trees, or lawn with clumps
-        bool forest = br.u() < 0.6;
-        double area = (x1 - x0) * (y1 - y0);
-        int n = int(area / (forest ? 35.0 : 200.0));
-        for (int k = 0; k < n; ++k) {
-          double r = forest ? br.range(2.5, 6.0) : br.range(2.0, 5.0);
-          add_tree(br.range(x0 + 2, x1 - 2), br.range(y0 + 2, y1 - 2), r, br.range(8, 22) * (r / 4.0 + 0.4) / 1.4,
-                   br);
-        }
-        continue;
-      }
-      if (kind < c.park_fraction + c.plaza_fraction) {
-        plazas.push_back({x0 - 2.5, y0 - 2.5, x1 + 2.5, y1 + 2.5});
-        int n = br.irange(0, 4);
-        for (int k = 0; k < n; ++k)
-          add_tree(br.range(x0 + 3, x1 - 3), br.range(y0 + 3, y1 - 3), br.range(2, 4), br.range(6, 12), br);
-        continue;
-      }
-      // built block: lots along x
-      double x = x0;
-      while (x < x1 - 8) {
-        double lw = std::min(x1 - x, br.range(14, 34));
-        if (x1 - (x + lw) < 8) lw = x1 - x;
-        double lx0 = x, lx1 = x + lw;
-        x += lw;
-        // split the block depth in two rows of lots when deep
-        int rows = (y1 - y0) > 40 ? 2 : 1;
-        for (int rw = 0; rw < rows; ++rw) {
-          double ly0 = y0 + (y1 - y0) * rw / rows, ly1 = y0 + (y1 - y0) * (rw + 1) / rows;
-          double lot_w = lx1 - lx0, lot_h = ly1 - ly0;
-          if (br.u() < 0.12) {  // empty lot / yard with a tree
-            add_tree(br.range(lx0 + 2, lx1 - 2), br.range(ly0 + 2, ly1 - 2), br.range(2, 5), br.range(6, 15), br);
-            continue;
-          }
-          Building b;
-          double hr = br.u();
-          bool tower = hr < c.tower_fraction;
-          double mid = hr < c.tower_fraction + 0.3;
-          double inset = br.range(1.0, 3.5);
-          double fw = lot_w - 2 * inset, fh = lot_h - 2 * inset;
-          if (fw < 5 || fh < 5) continue;
-          if (tower) {
-            double s = std::min(fw, fh) * br.range(0.6, 1.0);
-            fw = std::min(fw, s * br.range(1.0, 1.4)), fh = std::min(fh, s);
-          }
-          double cx = 0.5 * (lx0 + lx1) + br.range(-0.5, 0.5) * (lot_w - 2 * inset - fw),
-                 cy = 0.5 * (ly0 + ly1) + br.range(-0.5, 0.5) * (lot_h - 2 * inset - fh);
-          double ang = br.u() < 0.15 ? br.range(-0.35, 0.35) : 0.0;
-          Rect main{cx, cy, fw / 2, fh / 2, std::cos(ang), std::sin(ang)};
-          if (ang != 0) {  // rotated footprints must stay inside the lot
-            main.hx *= 0.8, main.hy *= 0.8;
-          }
-          b.parts.push_back(main);
-          double shape = br.u();
-          if (!tower && shape < 0.3 && fw > 12 && fh > 12) {
-            // L-shape: shrink the main part and add a wing
-            Rect& m = b.parts[0];
-            double wing_w = m.hx * br.range(0.6, 1.0), wing_d = m.hy * br.range(0.8, 1.4);
-            m.hy *= 0.55;
-            m.cy -= m.hy * 0.8;
-            Rect wing{m.cx - m.c * (m.hx - wing_w / 2) * (br.u() < 0.5 ? 1 : -1), m.cy + m.hy + wing_d / 2 - 0.5,
-                      wing_w / 2, wing_d / 2, m.c, m.s};
-            if (ang != 0) wing.cx = m.cx, wing.cy = m.cy + (m.hy + wing_d / 2) * m.c;
-            b.parts.push_back(wing);
-          }
-          if (tower) {
-            b.eave = br.range(25, c.max_height);
-            b.roof = kFlat;
-          } else if (mid) {
-            b.eave = br.range(10, 25);
-            b.roof = br.u() < 0.65 ? kFlat : kHip;
-          } else {
-            b.eave = br.range(3.5, 10);
-            double rr = br.u();
-            b.roof = rr < 0.35 ? kFlat : (rr < 0.7 ? kGable : kHip);
-          }
-          b.pitch = b.roof == kFlat ? 0.0 : br.range(0.35, 0.9);
-          b.base = 1e300;
-          b.x0 = b.y0 = 1e300, b.x1 = b.y1 = -1e300;
-          for (const Rect& p : b.parts) {
-            double a0, b0, a1, b1;
-            p.bbox(a0, b0, a1, b1);
-            b.x0 = std::min(b.x0, a0), b.y0 = std::min(b.y0, b0), b.x1 = std::max(b.x1, a1), b.y1 = std::max(b.y1, b1);
-            for (int k = 0; k < 4; ++k) {
-              double qx, qy;
-              p.corner(k, qx, qy);
-              b.base = std::min(b.base, terrain(qx, qy));
-            }
-          }
-          if (b.x1 < 0 || b.y1 < 0 || b.x0 > W || b.y0 > W) continue;
-          double rc = br.u();
-          if (rc < 0.5) b.roof_rgb = {c8(br.range(150, 195)), c8(br.range(70, 105)), c8(br.range(45, 75))};
-          else if (rc < 0.85) {
-            double g = br.range(100, 150);
-            b.roof_rgb = {c8(g), c8(g + br.range(-4, 4)), c8(g + br.range(0, 10))};
-          } else {
-            double g = br.range(55, 80);
-            b.roof_rgb = {c8(g), c8(g), c8(g + 5)};
-          }
-          double wc = br.range(165, 225);
-          b.wall_rgb = {c8(wc), c8(wc - br.range(5, 20)), c8(wc - br.range(15, 45))};
-          buildings.push_back(b);
-        }
-      }
+      street_trees(x0, y0, x1, y1, br);
+      if (kind < c.park_fraction) park(x0, y0, x1, y1, br);
+      else if (kind < c.park_fraction + c.plaza_fraction) plaza(x0, y0, x1, y1, br);
+      else built_block(x0, y0, x1, y1, br);
     }
 }
 
@@ -452,6 +521,117 @@ namespace {
 constexpr double kWallUav = 0.45, kWallAircraft = 0.12, kTrunkUav = 0.5, kSkirtAircraft = 0.35;
 constexpr double kUnderCanopyUav = 0.3;  // fraction of crown samples that see below the top
 }  // namespace
+
+// Top-surface points of a streaming cell: n uniform samples of the top, with the
+// style's look (aircraft: smoothed, uav: under-canopy returns and rough foliage).
+void SynthScene::Impl::top_points(double x0, double y0, double x1, double y1, int64_t n, Rng& r,
+                                  Emitter& emit) const {
+  const bool air = cfg.aircraft();
+  for (int64_t k = 0; k < n; ++k) {
+    double x = r.range(x0, x1), y = r.range(y0, y1);
+    int bid, tid;
+    SynthSurface s = top(x, y, &bid, &tid);
+    double z = s.z;
+    uint8_t cls = s.asprs;
+    std::array<uint8_t, 3> rgb = s.rgb;
+    if (air) {
+      z = smooth_z(x, y, z, r.u() * kPi);
+      rgb = jitter(rgb, 6, r);
+    } else if (cls == 5) {
+      const Tree& t = trees[tid];
+      double u = r.u();
+      if (u < kUnderCanopyUav) {
+        double zt = z, zb = z;
+        t.crown(x, y, zt, zb);
+        double v = r.u();
+        if (v < 0.45) {  // lower crown surface / inner foliage
+          z = zb + r.u() * (zt - zb) * 0.6;
+          rgb = jitter(t.rgb, 14, r);
+        } else {  // ground below the crown (or a building under it)
+          z = terrain(x, y), cls = 2, rgb = jitter(ground_rgb(x, y), 8, r);
+        }
+      } else {
+        z += r.range(-0.5, 0.5);  // rough foliage: leaves and gaps, photogrammetric matching noise
+        rgb = jitter(rgb, 14, r);
+      }
+    } else {
+      rgb = jitter(rgb, cls == 6 ? 7 : 9, r);
+    }
+    emit(x, y, z, cls, rgb, r);
+  }
+}
+
+// Facade points of one building (uav: window bays recessed and darker).
+void SynthScene::Impl::facade_points(const Building& b, Rng& r, Emitter& emit) const {
+  const bool air = cfg.aircraft();
+  const double wd = density * (air ? kWallAircraft : kWallUav);
+  for (size_t pi = 0; pi < b.parts.size(); ++pi) {
+    const Rect& p = b.parts[pi];
+    for (int e = 0; e < 4; ++e) {
+      double ax, ay, bx, by;
+      p.corner(e, ax, ay);
+      p.corner((e + 1) % 4, bx, by);
+      double len = std::hypot(bx - ax, by - ay);
+      double nx = (by - ay) / len, ny = -(bx - ax) / len;  // outward normal (ccw corners)
+      double hmax = b.eave + b.pitch * std::min(p.hx, p.hy);
+      int64_t m = int64_t(wd * len * (hmax + 2.0));
+      for (int64_t k = 0; k < m; ++k) {
+        double t = r.u();
+        double x = ax + t * (bx - ax), y = ay + t * (by - ay);
+        // skip wall pieces inside another part of the same building
+        bool inner = false;
+        for (size_t q = 0; q < b.parts.size(); ++q)
+          if (q != pi && b.parts[q].contains(x + nx * 0.05, y + ny * 0.05, -0.01)) inner = true;
+        if (inner) continue;
+        double g = terrain(x, y);
+        double xi = x - nx * 0.05, yi = y - ny * 0.05;
+        double top = b.base + b.roof_z(p, xi, yi);
+        double z = r.range(std::min(g, top), top);
+        if (z > top - 0.05) continue;
+        std::array<uint8_t, 3> col = b.wall_rgb;
+        double px = x, py = y;
+        if (!air) {
+          // windows: bays of 2.6 m, floors of 3 m; glass is darker and recessed
+          double along = t * len, fz = z - b.base;
+          double bay = std::fmod(along, 2.6), fl = std::fmod(fz, 3.0);
+          if (fz > 0.8 && bay > 0.6 && bay < 2.0 && fl > 0.9 && fl < 2.3 && z < top - 0.6) {
+            col = {58, 66, 80};
+            px -= nx * 0.15, py -= ny * 0.15;
+          }
+        }
+        emit(px, py, z, 6, jitter(col, air ? 5 : 10, r), r);
+      }
+    }
+  }
+}
+
+// Trunk points (uav) or the vertical crown skirt (aircraft) of one tree.
+void SynthScene::Impl::tree_points(const Tree& t, Rng& r, Emitter& emit) const {
+  const bool air = cfg.aircraft();
+  if (!air) {
+    int64_t m = int64_t(density * kTrunkUav * 2 * kPi * 0.2 * t.bottom);
+    for (int64_t k = 0; k < m; ++k) {
+      double a = r.u() * 2 * kPi;
+      double z = t.ground + r.u() * t.bottom;
+      emit(t.cx + 0.2 * std::cos(a), t.cy + 0.2 * std::sin(a), z, 5, jitter({92, 72, 52}, 10, r), r);
+    }
+  } else {
+    double zc = t.ground + 0.5 * (t.top + t.bottom);
+    int64_t m = int64_t(density * kSkirtAircraft * 2 * kPi * t.r * (zc - t.ground));
+    for (int64_t k = 0; k < m; ++k) {
+      double a = r.u() * 2 * kPi;
+      double re = t.r_at(a) * 0.995;
+      double x = t.cx + re * std::cos(a), y = t.cy + re * std::sin(a);
+      if (x < 0 || y < 0 || x > W || y > W) continue;
+      // only where the crown edge is the visible top (not under a building or another crown)
+      SynthSurface s = top(x, y);
+      if (s.asprs != 5) continue;
+      double g = terrain(x, y);
+      double z = g + r.u() * (s.z - g);
+      emit(x, y, z, 5, jitter(t.rgb, 6, r), r);
+    }
+  }
+}
 
 SynthScene::SynthScene(const SynthConfig& cfg) : impl_(std::make_unique<Impl>()) {
   if (cfg.block_max < cfg.block_min) throw Error("synth config", "block_max must be >= block_min");
@@ -517,18 +697,7 @@ SynthStats SynthScene::generate(const std::function<void(const PointCloud&)>& si
 
   PointCloud chunk = prototype();
   log::Progress progress("synth", uint64_t(I.gn) * I.gn);
-  auto emit = [&](double x, double y, double z, uint8_t cls, const std::array<uint8_t, 3>& rgb, Rng& r) {
-    x += r.normal() * sigma * 0.5;
-    y += r.normal() * sigma * 0.5;
-    if (x < 0 || y < 0 || x > I.W || y > I.W) return;  // the scene is clipped to its square
-    z += r.normal() * sigma;
-    chunk.xyz.emplace_back(float(x), float(y), float(z));
-    chunk.classification.push_back(cls);
-    chunk.rgb.push_back({uint16_t(rgb[0] * 257), uint16_t(rgb[1] * 257), uint16_t(rgb[2] * 257)});
-    if (cls == 2) st.ground++;
-    else if (cls == 6) st.building++;
-    else st.tree++;
-  };
+  Emitter emit{chunk, st, sigma, I.W};
   for (int gj = 0; gj < I.gn; ++gj)
     for (int gi = 0; gi < I.gn; ++gi) {
       const int cell = gj * I.gn + gi;
@@ -539,108 +708,11 @@ SynthStats SynthScene::generate(const std::function<void(const PointCloud&)>& si
       double expect = d * (x1 - x0) * (y1 - y0);
       int64_t n = int64_t(expect);
       if (r.u() < expect - double(n)) ++n;
-      for (int64_t k = 0; k < n; ++k) {
-        double x = r.range(x0, x1), y = r.range(y0, y1);
-        int bid, tid;
-        SynthSurface s = I.top(x, y, &bid, &tid);
-        double z = s.z;
-        uint8_t cls = s.asprs;
-        std::array<uint8_t, 3> rgb = s.rgb;
-        if (air) {
-          z = I.smooth_z(x, y, z, r.u() * kPi);
-          rgb = jitter(rgb, 6, r);
-        } else if (cls == 5) {
-          const Tree& t = I.trees[tid];
-          double u = r.u();
-          if (u < kUnderCanopyUav) {
-            double zt = z, zb = z;
-            t.crown(x, y, zt, zb);
-            double v = r.u();
-            if (v < 0.45) {  // lower crown surface / inner foliage
-              z = zb + r.u() * (zt - zb) * 0.6;
-              rgb = jitter(t.rgb, 14, r);
-            } else {  // ground below the crown (or a building under it)
-              z = I.terrain(x, y), cls = 2, rgb = jitter(I.ground_rgb(x, y), 8, r);
-            }
-          } else {
-            z += r.range(-0.5, 0.5);  // rough foliage: leaves and gaps, photogrammetric matching noise
-            rgb = jitter(rgb, 14, r);
-          }
-        } else {
-          rgb = jitter(rgb, cls == 6 ? 7 : 9, r);
-        }
-        emit(x, y, z, cls, rgb, r);
-      }
+      I.top_points(x0, y0, x1, y1, n, r, emit);
       // facades of the buildings homed here
-      for (int id : bhome[cell]) {
-        const Building& b = I.buildings[id];
-        const double wd = d * (air ? kWallAircraft : kWallUav);
-        for (size_t pi = 0; pi < b.parts.size(); ++pi) {
-          const Rect& p = b.parts[pi];
-          for (int e = 0; e < 4; ++e) {
-            double ax, ay, bx, by;
-            p.corner(e, ax, ay);
-            p.corner((e + 1) % 4, bx, by);
-            double len = std::hypot(bx - ax, by - ay);
-            double nx = (by - ay) / len, ny = -(bx - ax) / len;  // outward normal (ccw corners)
-            double hmax = b.eave + b.pitch * std::min(p.hx, p.hy);
-            int64_t m = int64_t(wd * len * (hmax + 2.0));
-            for (int64_t k = 0; k < m; ++k) {
-              double t = r.u();
-              double x = ax + t * (bx - ax), y = ay + t * (by - ay);
-              // skip wall pieces inside another part of the same building
-              bool inner = false;
-              for (size_t q = 0; q < b.parts.size(); ++q)
-                if (q != pi && b.parts[q].contains(x + nx * 0.05, y + ny * 0.05, -0.01)) inner = true;
-              if (inner) continue;
-              double g = I.terrain(x, y);
-              double xi = x - nx * 0.05, yi = y - ny * 0.05;
-              double top = b.base + b.roof_z(p, xi, yi);
-              double z = r.range(std::min(g, top), top);
-              if (z > top - 0.05) continue;
-              std::array<uint8_t, 3> col = b.wall_rgb;
-              double px = x, py = y;
-              if (!air) {
-                // windows: bays of 2.6 m, floors of 3 m; glass is darker and recessed
-                double along = t * len, fz = z - b.base;
-                double bay = std::fmod(along, 2.6), fl = std::fmod(fz, 3.0);
-                if (fz > 0.8 && bay > 0.6 && bay < 2.0 && fl > 0.9 && fl < 2.3 && z < top - 0.6) {
-                  col = {58, 66, 80};
-                  px -= nx * 0.15, py -= ny * 0.15;
-                }
-              }
-              emit(px, py, z, 6, jitter(col, air ? 5 : 10, r), r);
-            }
-          }
-        }
-      }
+      for (int id : bhome[cell]) I.facade_points(I.buildings[id], r, emit);
       // trunks (uav) or vertical crown skirts (aircraft) of the trees homed here
-      for (int id : thome[cell]) {
-        const Tree& t = I.trees[id];
-        if (!air) {
-          int64_t m = int64_t(d * kTrunkUav * 2 * kPi * 0.2 * t.bottom);
-          for (int64_t k = 0; k < m; ++k) {
-            double a = r.u() * 2 * kPi;
-            double z = t.ground + r.u() * t.bottom;
-            emit(t.cx + 0.2 * std::cos(a), t.cy + 0.2 * std::sin(a), z, 5, jitter({92, 72, 52}, 10, r), r);
-          }
-        } else {
-          double zc = t.ground + 0.5 * (t.top + t.bottom);
-          int64_t m = int64_t(d * kSkirtAircraft * 2 * kPi * t.r * (zc - t.ground));
-          for (int64_t k = 0; k < m; ++k) {
-            double a = r.u() * 2 * kPi;
-            double re = t.r_at(a) * 0.995;
-            double x = t.cx + re * std::cos(a), y = t.cy + re * std::sin(a);
-            if (x < 0 || y < 0 || x > I.W || y > I.W) continue;
-            // only where the crown edge is the visible top (not under a building or another crown)
-            SynthSurface s = I.top(x, y);
-            if (s.asprs != 5) continue;
-            double g = I.terrain(x, y);
-            double z = g + r.u() * (s.z - g);
-            emit(x, y, z, 5, jitter(t.rgb, 6, r), r);
-          }
-        }
-      }
+      for (int id : thome[cell]) I.tree_points(I.trees[id], r, emit);
       st.points += int64_t(chunk.size());
       if (!chunk.empty()) sink(chunk);
       progress.add(1);
