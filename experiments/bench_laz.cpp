@@ -9,7 +9,9 @@
 //     las::transcode(twin.las -> .las) (plain LAS write of the same records);
 //   * write cloud: write_cloud() to .laz and to .las;
 //   * sizes: written LAZ, upstream LAZ, LAS twin.
-// Medians of N repeats (default 7). Default inputs (run from the repository
+// Medians of N repeats (default 7) of the wall-clock time and of the process
+// CPU time (all threads; on a shared, loaded machine the CPU time is the
+// steadier figure). Default inputs (run from the repository
 // root, or $TERRASEG_REAL_DATA): laz/pairs/lidR-lasR_Topography_pdf1.laz and
 // laz/decoded/ignplugin_crop_1_pdf6.laz, with their .las / .decoded.las twins.
 #include <omp.h>
@@ -17,6 +19,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -33,15 +36,28 @@ namespace fs = std::filesystem;
 
 namespace {
 
-double median_seconds(int repeats, const std::function<void()>& f) {
-  std::vector<double> t;
+double cpu_now() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// Median wall-clock seconds and median process CPU seconds (all threads) of f.
+struct Timing {
+  double wall, cpu;
+};
+Timing median_timing(int repeats, const std::function<void()>& f) {
+  std::vector<double> w, c;
   for (int i = 0; i < repeats; ++i) {
     const auto a = std::chrono::steady_clock::now();
+    const double c0 = cpu_now();
     f();
-    t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count());
+    c.push_back(cpu_now() - c0);
+    w.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count());
   }
-  std::sort(t.begin(), t.end());
-  return t[t.size() / 2];
+  std::sort(w.begin(), w.end());
+  std::sort(c.begin(), c.end());
+  return {w[w.size() / 2], c[c.size() / 2]};
 }
 
 void read_records(const std::string& path) {
@@ -58,8 +74,10 @@ std::string twin_of(const std::string& laz) {
   return fs::exists(stem + ".las") ? stem + ".las" : stem + ".decoded.las";
 }
 
-void row(const char* what, double seconds, uint64_t points) {
-  std::printf("| %s | %.1f | %.2f |\n", what, seconds * 1e3, static_cast<double>(points) / seconds / 1e6);
+void row(const char* what, Timing t, uint64_t points) {
+  const double n = static_cast<double>(points);
+  std::printf("| %s | %.1f | %.2f | %.1f | %.2f |\n", what, t.wall * 1e3, n / t.wall / 1e6, t.cpu * 1e3,
+              n / t.cpu / 1e6);
 }
 
 void bench_file(const std::string& laz, int repeats, const std::string& tmp) {
@@ -74,23 +92,23 @@ void bench_file(const std::string& laz, int repeats, const std::string& tmp) {
   const int all = omp_get_max_threads();
   std::printf("\n### %s (point format %d, %llu points, %d threads)\n\n", fs::path(laz).filename().c_str(), fmt,
               static_cast<unsigned long long>(n), all);
-  std::printf("| step | median ms | M points/s |\n|---|---|---|\n");
+  std::printf("| step | wall ms | M points/s (wall) | CPU ms (all threads) | M points per CPU-second |\n|---|---|---|---|---|\n");
   omp_set_num_threads(1);
-  row("LAZ decode records, 1 thread", median_seconds(repeats, [&] { read_records(laz); }), n);
+  row("LAZ decode records, 1 thread", median_timing(repeats, [&] { read_records(laz); }), n);
   omp_set_num_threads(all);
-  row("LAZ decode records, all threads", median_seconds(repeats, [&] { read_records(laz); }), n);
-  row("LAS read records (twin)", median_seconds(repeats, [&] { read_records(las); }), n);
-  row("LAZ read_cloud", median_seconds(repeats, [&] { read_cloud(laz); }), n);
-  row("LAS read_cloud (twin)", median_seconds(repeats, [&] { read_cloud(las); }), n);
+  row("LAZ decode records, all threads", median_timing(repeats, [&] { read_records(laz); }), n);
+  row("LAS read records (twin)", median_timing(repeats, [&] { read_records(las); }), n);
+  row("LAZ read_cloud", median_timing(repeats, [&] { read_cloud(laz); }), n);
+  row("LAS read_cloud (twin)", median_timing(repeats, [&] { read_cloud(las); }), n);
   const std::string out_laz = tmp + "/bench.laz", out_las = tmp + "/bench.las";
   omp_set_num_threads(1);
-  row("LAZ encode records, 1 thread", median_seconds(repeats, [&] { las::transcode(las, out_laz, nullptr); }), n);
+  row("LAZ encode records, 1 thread", median_timing(repeats, [&] { las::transcode(las, out_laz, nullptr); }), n);
   omp_set_num_threads(all);
-  row("LAZ encode records, all threads", median_seconds(repeats, [&] { las::transcode(las, out_laz, nullptr); }), n);
-  row("LAS write records", median_seconds(repeats, [&] { las::transcode(las, out_las, nullptr); }), n);
+  row("LAZ encode records, all threads", median_timing(repeats, [&] { las::transcode(las, out_laz, nullptr); }), n);
+  row("LAS write records", median_timing(repeats, [&] { las::transcode(las, out_las, nullptr); }), n);
   const PointCloud c = read_cloud(las);
-  row("LAZ write_cloud", median_seconds(repeats, [&] { write_cloud(c, tmp + "/cloud.laz"); }), n);
-  row("LAS write_cloud", median_seconds(repeats, [&] { write_cloud(c, tmp + "/cloud.las"); }), n);
+  row("LAZ write_cloud", median_timing(repeats, [&] { write_cloud(c, tmp + "/cloud.laz"); }), n);
+  row("LAS write_cloud", median_timing(repeats, [&] { write_cloud(c, tmp + "/cloud.las"); }), n);
   const double ours = static_cast<double>(fs::file_size(out_laz)), up = static_cast<double>(fs::file_size(laz));
   std::printf("\nsizes: written LAZ %.0f bytes, upstream LAZ %.0f bytes (ratio %.4f), LAS twin %.0f bytes (LAZ = %.1f%% of LAS)\n",
               ours, up, ours / up, static_cast<double>(fs::file_size(las)),
