@@ -18,6 +18,7 @@
 #include "data/io/io.hpp"
 #include "data/core/log.hpp"
 #include "data/tiles/voxel.hpp"
+#include "infer/scratch.hpp"
 #include "infer/tile_planner.hpp"
 #include "infer/writeback.hpp"
 #include "model/hierarchy.hpp"
@@ -35,22 +36,6 @@ double thread_cpu() {
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
-
-// A temporary folder removed on destruction.
-struct TempFolder {
-  std::string path;
-  explicit TempFolder(const std::string& parent) {
-    std::string tmpl = (fs::path(parent.empty() ? "." : parent) / ".terraseg-infer-XXXXXX").string();
-    std::vector<char> b(tmpl.begin(), tmpl.end());
-    b.push_back('\0');
-    if (!::mkdtemp(b.data())) throw Error(parent, "cannot create a temporary folder here (set temp_dir)");
-    path = b.data();
-  }
-  ~TempFolder() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
 
 void to_metres(PointCloud& c, double mxy, double mz) {
   if (mxy == 1.0 && mz == 1.0) return;
@@ -77,6 +62,9 @@ std::string InferReport::summary() const {
                                   : "changed " + std::to_string(post.clean_changed) + " of " +
                                         std::to_string(post.clean_region) + " region points")
     << "\n";
+  if (context_read > 0)
+    s << "catalog context: " << context_read << " points read from neighbouring files in " << seconds_context
+      << " s, " << context_records << " tile records kept\n";
   s << "output: " << (las_patched ? "LAS records copied, classification patched" : "rewritten through the writer")
     << (xy_metres_per_unit != 1.0 ? ", input in feet (voxelized in metres, written in the original units)" : "");
   return s.str();
@@ -95,95 +83,265 @@ std::string default_checkpoint(const std::string& argv0) {
   return cands.front();
 }
 
-InferReport run_inference(const std::string& input, const std::string& output, const Hierarchy& model,
-                          const InferConfig& cfg) {
-  const auto t_start = clk::now();
-  InferReport rep;
-  const CheckpointMeta& meta = model.meta();
-  VoxelConfig vcfg = meta.voxel;
+VoxelConfig inference_voxel_config(const Hierarchy& model, const InferConfig& cfg) {
+  VoxelConfig vcfg = model.meta().voxel;
   if (cfg.tile_xy > 0) vcfg.tile_xy = cfg.tile_xy;
   if (cfg.halo >= 0) vcfg.halo = cfg.halo;
+  return vcfg;
+}
 
-  // Model S only sees G's non-ground voxels in "nonground" checkpoints, so it
-  // has no decision for the voxels G called ground: use the neighbours then.
+namespace {
+
+// What a run fixes before bucketing any point.
+struct RunPlan {
+  VoxelConfig vcfg;
+  PostprocessConfig post;
+  Tiling tiling;
+  TileWindow window;  // the tiles bucketed: all of them, or a catalog file's
+  double z_ref = 0, mxy = 1, mz = 1;
+};
+
+// Colour found in pass 1: used at all, and its scale (8- or 16-bit data).
+struct ColourScale {
+  bool any = false;
+  double vox = 1.0 / 255.0;  // to 0..1 (voxel features)
+  double post = 1.0;         // to 0..255 (post-processing)
+};
+
+// Model S only sees G's non-ground voxels in "nonground" checkpoints, so it
+// has no decision for the voxels G called ground: use the neighbours then.
+PostprocessConfig effective_post(const CheckpointMeta& meta, const InferConfig& cfg) {
   PostprocessConfig post = cfg.post;
   if (meta.split_input != "all" && post.ground_components.enabled && post.ground_components.s_decision == "model") {
     post.ground_components.s_decision = "nearest";
     log::info("checkpoint's model S sees non-ground voxels only: ground components use the nearest-neighbour decision");
   }
+  return post;
+}
 
-  // ---- set-up
-  auto reader = open_reader(input);
-  const CloudHeader& hdr = reader->header();
-  if (hdr.point_count == 0) throw Error(input, "no points");
-  rep.points = hdr.point_count;
-  const double mxy = metres_per_unit(hdr.crs.horizontal_units), mz = metres_per_unit(hdr.crs.vertical_units);
-  rep.xy_metres_per_unit = mxy;
-  rep.z_metres_per_unit = mz;
-  Eigen::Vector3d bmin = hdr.min, bmax = hdr.max;
+// Header bounds, or one extra streaming pass when the header has none (PLY).
+void file_bounds(PointReader& reader, int chunk_points, Eigen::Vector3d& bmin, Eigen::Vector3d& bmax) {
+  const CloudHeader& hdr = reader.header();
+  bmin = hdr.min;
+  bmax = hdr.max;
+  if (hdr.bounds_valid) return;
   PointCloud chunk;
-  if (!hdr.bounds_valid) {  // one extra streaming pass
-    bool first = true;
-    while (reader->read(chunk, cfg.chunk_points) > 0) {
-      Eigen::Vector3d a, b;
-      chunk.bounds(a, b);
-      bmin = first ? a : bmin.cwiseMin(a);
-      bmax = first ? b : bmax.cwiseMax(b);
-      first = false;
-    }
-    reader->rewind();
+  bool first = true;
+  while (reader.read(chunk, chunk_points) > 0) {
+    Eigen::Vector3d a, b;
+    chunk.bounds(a, b);
+    bmin = first ? a : bmin.cwiseMin(a);
+    bmax = first ? b : bmax.cwiseMax(b);
+    first = false;
   }
-  const Tiling tiling = make_tiling(vcfg, Eigen::Vector2d(bmin.x() * mxy, bmin.y() * mxy),
-                                    Eigen::Vector2d(bmax.x() * mxy, bmax.y() * mxy));
-  rep.tiles = tiling.num_tiles();
-  std::string tmp_parent = cfg.temp_dir;
-  if (tmp_parent.empty()) {
-    tmp_parent = fs::path(output).parent_path().string();
-    if (tmp_parent.empty()) tmp_parent = ".";
-  }
-  TempFolder tmp(tmp_parent);
-  const double z_ref = std::floor(bmin.z() * mz);
+  reader.rewind();
+}
 
-  // ---- pass 1: stream + bucket
-  auto t0 = clk::now();
-  TileBucketer buckets(tiling, z_ref, tmp.path, hdr.has_rgb, size_t(cfg.bucket_buffer_mb) << 20);
-  bool any_rgb = false;
+// The tiling over the file (or, for a catalog member, over the catalog, with
+// the window on this file's tiles) and the z reference.
+RunPlan plan_run(const std::string& input, PointReader& reader, const Hierarchy& model, const InferConfig& cfg,
+                 const CatalogScope* scope, InferReport& rep) {
+  const CloudHeader& hdr = reader.header();
+  if (hdr.point_count == 0) throw Error(input, "no points");
+  RunPlan plan;
+  plan.vcfg = inference_voxel_config(model, cfg);
+  plan.post = effective_post(model.meta(), cfg);
+  rep.points = hdr.point_count;
+  plan.mxy = metres_per_unit(hdr.crs.horizontal_units);
+  plan.mz = metres_per_unit(hdr.crs.vertical_units);
+  rep.xy_metres_per_unit = plan.mxy;
+  rep.z_metres_per_unit = plan.mz;
+  Eigen::Vector3d bmin, bmax;
+  file_bounds(reader, cfg.chunk_points, bmin, bmax);
+  const Eigen::Vector2d fmin(bmin.x() * plan.mxy, bmin.y() * plan.mxy), fmax(bmax.x() * plan.mxy, bmax.y() * plan.mxy);
+  if (scope) {
+    plan.tiling = make_tiling(plan.vcfg, scope->min_m.head<2>(), scope->max_m.head<2>());
+    plan.z_ref = std::floor(scope->min_m.z());
+    plan.window = tiles_covering(plan.tiling, fmin, fmax);
+  } else {
+    plan.tiling = make_tiling(plan.vcfg, fmin, fmax);
+    plan.z_ref = std::floor(bmin.z() * plan.mz);
+    plan.window = TileWindow{0, 0, plan.tiling.nx_tiles - 1, plan.tiling.ny_tiles - 1};
+  }
+  rep.tiles = size_t(plan.window.ix1 - plan.window.ix0 + 1) * size_t(plan.window.iy1 - plan.window.iy0 + 1);
+  return plan;
+}
+
+// Streams every point of `reader` into the buckets (x/y/z in metres) and
+// returns the largest colour channel value seen. `count` = points read.
+uint16_t stream_points(PointReader& reader, TileBucketer& buckets, const RunPlan& plan, int chunk_points,
+                       bool context, log::Progress& prog, uint64_t& count) {
+  PointCloud chunk;
   uint16_t rgb_max = 0;
-  uint64_t index = 0;
+  count = 0;
+  while (true) {
+    const size_t n = reader.read(chunk, chunk_points);
+    if (n == 0) break;
+    for (const auto& c : chunk.rgb) {
+      const uint16_t m = std::max({c[0], c[1], c[2]});
+      rgb_max = std::max(rgb_max, m);
+    }
+    to_metres(chunk, plan.mxy, plan.mz);
+    buckets.add(chunk, count, context);
+    count += n;
+    if (!context) prog.add(n);
+  }
+  return rgb_max;
+}
+
+// The neighbouring files' points inside the window's halo band, as context.
+uint16_t stream_context(const CatalogScope& scope, TileBucketer& buckets, const RunPlan& plan, int chunk_points,
+                        log::Progress& prog, InferReport& rep) {
+  const auto t0 = clk::now();
+  uint16_t rgb_max = 0;
+  for (const std::string& path : scope.context) {
+    auto reader = open_reader(path);
+    const double mxy = metres_per_unit(reader->header().crs.horizontal_units);
+    const double mz = metres_per_unit(reader->header().crs.vertical_units);
+    if (mxy != plan.mxy || mz != plan.mz) throw Error(path, "units differ from the catalog's");
+    uint64_t n = 0;
+    rgb_max = std::max(rgb_max, stream_points(*reader, buckets, plan, chunk_points, true, prog, n));
+    rep.context_read += n;
+  }
+  rep.context_records = buckets.context_records();
+  rep.seconds_context = since(t0);
+  return rgb_max;
+}
+
+// Pass 1: the input (and the catalog context) bucketed into tile files.
+ColourScale bucket_pass(const std::string& input, PointReader& reader, TileBucketer& buckets, const RunPlan& plan,
+                        const InferConfig& cfg, const CatalogScope* scope, InferReport& rep) {
+  const auto t0 = clk::now();
+  const CloudHeader& hdr = reader.header();
+  uint64_t count = 0;
+  uint16_t rgb_max = 0;
   {
     log::Progress prog("read + bucket", hdr.point_count);
-    while (true) {
-      const size_t n = reader->read(chunk, cfg.chunk_points);
-      if (n == 0) break;
-      for (const auto& c : chunk.rgb) {
-        const uint16_t m = std::max({c[0], c[1], c[2]});
-        rgb_max = std::max(rgb_max, m);
-      }
-      to_metres(chunk, mxy, mz);
-      buckets.add(chunk, index);
-      index += n;
-      prog.add(n);
-    }
+    rgb_max = stream_points(reader, buckets, plan, cfg.chunk_points, false, prog, count);
+    if (scope) rgb_max = std::max(rgb_max, stream_context(*scope, buckets, plan, cfg.chunk_points, prog, rep));
     buckets.finish();
   }
-  any_rgb = rgb_max > 0;
-  if (index != hdr.point_count)
-    throw Error(input, "header says " + std::to_string(hdr.point_count) + " points, read " + std::to_string(index));
-  rep.used_rgb = any_rgb;
-  const double vox_rgb_scale = rgb_max <= 255 ? 1.0 / 255.0 : 1.0 / 65535.0;  // to 0..1
-  const double post_rgb_scale = vox_rgb_scale * 255.0;                          // to 0..255
+  if (count != hdr.point_count)
+    throw Error(input, "header says " + std::to_string(hdr.point_count) + " points, read " + std::to_string(count));
+  ColourScale col;
+  col.any = rgb_max > 0;
+  col.vox = rgb_max <= 255 ? 1.0 / 255.0 : 1.0 / 65535.0;
+  col.post = col.vox * 255.0;
+  rep.used_rgb = col.any;
   rep.seconds_bucket = since(t0);
+  return col;
+}
 
-  // ---- tiles
-  LabelStore store(tmp.path, rep.points, cfg.probabilities);
+// Tiles of the window owning at least min_points points, row by row.
+std::vector<std::array<int, 2>> tiles_to_segment(const TileBucketer& buckets, const TileWindow& w, int min_points) {
   std::vector<std::array<int, 2>> work;
-  for (int iy = 0; iy < tiling.ny_tiles; ++iy)
-    for (int ix = 0; ix < tiling.nx_tiles; ++ix)
-      if (buckets.owned(ix, iy) >= uint64_t(cfg.min_tile_points)) work.push_back({ix, iy});
+  for (int iy = w.iy0; iy <= w.iy1; ++iy)
+    for (int ix = w.ix0; ix <= w.ix1; ++ix)
+      if (buckets.owned(ix, iy) >= uint64_t(min_points)) work.push_back({ix, iy});
+  return work;
+}
+
+VoxelTile voxelize_batch(const TileBatch& tb, const RunPlan& plan, const ColourScale& col, std::vector<int32_t>& pv) {
+  const size_t n = tb.cloud.size();
+  std::vector<float> x(n), y(n), z(n);
+  for (size_t i = 0; i < n; ++i) {
+    x[i] = tb.cloud.xyz[i].x();
+    y[i] = tb.cloud.xyz[i].y();
+    z[i] = tb.cloud.xyz[i].z();
+  }
+  TilePoints tp;
+  tp.n = n;
+  tp.x = x.data();
+  tp.y = y.data();
+  tp.z = z.data();
+  if (!tb.ret.empty()) tp.returns = tb.ret.data();
+  if (col.any && !tb.cloud.rgb.empty()) {
+    tp.rgb = tb.cloud.rgb.data();
+    tp.rgb_scale = col.vox;
+  }
+  VoxelTile vt = voxelize_points(tp, plan.vcfg, plan.tiling.core_min(tb.ix, tb.iy), plan.z_ref, &pv);
+  vt.tile_ix = tb.ix;
+  vt.tile_iy = tb.iy;
+  return vt;
+}
+
+// Voxel probabilities back to the points (kIgnore outside every voxel).
+PointLabels back_project(const TileBatch& tb, const TilePrediction& pred, const std::vector<int32_t>& pv) {
+  const size_t n = tb.cloud.size();
+  PointLabels pl;
+  pl.label.assign(n, kIgnore);
+  pl.p_ground.assign(n, 0.f);
+  pl.p_building.assign(n, 0.5f);
+  for (size_t i = 0; i < n; ++i) {
+    const int32_t v = pv[i];
+    if (v < 0 || size_t(v) >= pred.labels.size()) continue;
+    const float pg = pred.probs[size_t(v) * 3], pb = pred.probs[size_t(v) * 3 + 1], pt = pred.probs[size_t(v) * 3 + 2];
+    pl.p_ground[i] = pg;
+    pl.p_building[i] = (pb + pt) > 1e-12f ? pb / (pb + pt) : 0.5f;
+    pl.label[i] = pred.labels[v];
+  }
+  return pl;
+}
+
+// The labels (and probabilities) of the points the tile owns.
+void store_owned(const TileBatch& tb, const PointLabels& pl, bool probabilities, LabelStore& store) {
+  for (size_t i = 0; i < tb.cloud.size(); ++i) {
+    if (!tb.core[i]) continue;
+    const uint64_t id = tb.index[i];
+    store.set(id, pl.label[i]);
+    if (probabilities && pl.label[i] != kIgnore) {
+      const float pg = pl.p_ground[i], png = 1.f - pg;
+      store.set_probs(id, pg, png * pl.p_building[i], png * (1.f - pl.p_building[i]));
+    }
+  }
+}
+
+// Per-worker totals of one group, added to the report under the lock.
+struct GroupStats {
+  double s_vox = 0, s_model = 0, s_post = 0;
+  uint64_t voxels = 0;
+  PostprocessReport post;
+};
+
+// One group of tiles: load, voxelize, one forward pass of G and S, back-project,
+// post-process with the halo as context, store the owned labels.
+GroupStats segment_group(TileBucketer& buckets, const std::vector<std::array<int, 2>>& tiles, const RunPlan& plan,
+                         const ColourScale& col, const Hierarchy& model, const InferConfig& cfg, LabelStore& store) {
+  GroupStats st;
+  std::vector<TileBatch> tbs;
+  std::vector<VoxelTile> vts;
+  std::vector<std::vector<int32_t>> pvs;
+  for (const auto& t : tiles) {
+    tbs.push_back(buckets.load(t[0], t[1]));
+    const double ta = thread_cpu();
+    pvs.emplace_back();
+    vts.push_back(voxelize_batch(tbs.back(), plan, col, pvs.back()));
+    st.s_vox += thread_cpu() - ta;
+  }
+  double ta = thread_cpu();
+  std::vector<const VoxelTile*> ptrs;
+  for (const auto& v : vts) ptrs.push_back(&v);
+  const std::vector<TilePrediction> preds = model.predict(ptrs, cfg.tta);
+  st.s_model += thread_cpu() - ta;
+  for (size_t k = 0; k < tbs.size(); ++k) {
+    ta = thread_cpu();
+    st.voxels += vts[k].num_voxels();
+    PointLabels pl = back_project(tbs[k], preds[k], pvs[k]);
+    st.post.add(postprocess(tbs[k].cloud, col.any, col.post, pl, plan.post));
+    store_owned(tbs[k], pl, cfg.probabilities, store);
+    st.s_post += thread_cpu() - ta;
+    buckets.remove(tbs[k].ix, tbs[k].iy);
+  }
+  return st;
+}
+
+// The tiles in parallel: groups of up to batch_tiles tiles, one group per worker at a time.
+void segment_tiles(TileBucketer& buckets, const RunPlan& plan, const ColourScale& col, const Hierarchy& model,
+                   const InferConfig& cfg, LabelStore& store, InferReport& rep) {
+  const std::vector<std::array<int, 2>> work = tiles_to_segment(buckets, plan.window, cfg.min_tile_points);
   rep.tiles_processed = work.size();
   const int hw = std::max(1u, std::thread::hardware_concurrency());
   const int threads = cfg.threads > 0 ? cfg.threads : hw;
-  // Groups of up to batch_tiles tiles: one forward pass of G and S per group, one group per worker at a time.
   const size_t B = size_t(std::max(1, cfg.batch_tiles));
   const size_t groups = (work.size() + B - 1) / B;
   const int workers = std::max(1, std::min<int>(threads, int(groups)));
@@ -198,87 +356,15 @@ InferReport run_inference(const std::string& input, const std::string& output, c
       if (failure) continue;
     }
     try {
-      const size_t w0 = gi * B, w1 = std::min(work.size(), w0 + B);
-      std::vector<TileBatch> tbs;
-      std::vector<VoxelTile> vts;
-      std::vector<std::vector<int32_t>> pvs;
-      double s_vox = 0, s_model = 0, s_post = 0;
-      for (size_t w = w0; w < w1; ++w) {
-        const int ix = work[w][0], iy = work[w][1];
-        tbs.push_back(buckets.load(ix, iy));
-        const TileBatch& tb = tbs.back();
-        const size_t n = tb.cloud.size();
-        const double ta = thread_cpu();
-        std::vector<float> x(n), y(n), z(n);
-        for (size_t i = 0; i < n; ++i) {
-          x[i] = tb.cloud.xyz[i].x();
-          y[i] = tb.cloud.xyz[i].y();
-          z[i] = tb.cloud.xyz[i].z();
-        }
-        TilePoints tp;
-        tp.n = n;
-        tp.x = x.data();
-        tp.y = y.data();
-        tp.z = z.data();
-        if (!tb.ret.empty()) tp.returns = tb.ret.data();
-        if (any_rgb && !tb.cloud.rgb.empty()) {
-          tp.rgb = tb.cloud.rgb.data();
-          tp.rgb_scale = vox_rgb_scale;
-        }
-        pvs.emplace_back();
-        vts.push_back(voxelize_points(tp, vcfg, tiling.core_min(ix, iy), z_ref, &pvs.back()));
-        vts.back().tile_ix = ix;
-        vts.back().tile_iy = iy;
-        s_vox += thread_cpu() - ta;
-      }
-      double ta = thread_cpu();
-      std::vector<const VoxelTile*> ptrs;
-      for (const auto& v : vts) ptrs.push_back(&v);
-      std::vector<TilePrediction> preds = model.predict(ptrs, cfg.tta);
-      s_model += thread_cpu() - ta;
-      PostprocessReport prep;
-      uint64_t nvox = 0;
-      for (size_t k = 0; k < tbs.size(); ++k) {
-        ta = thread_cpu();
-        const TileBatch& tb = tbs[k];
-        const TilePrediction& pred = preds[k];
-        const std::vector<int32_t>& pv = pvs[k];
-        const size_t n = tb.cloud.size();
-        nvox += vts[k].num_voxels();
-        // Back-project voxel probabilities to points.
-        PointLabels pl;
-        pl.label.assign(n, kIgnore);
-        pl.p_ground.assign(n, 0.f);
-        pl.p_building.assign(n, 0.5f);
-        for (size_t i = 0; i < n; ++i) {
-          const int32_t v = pv[i];
-          if (v < 0 || size_t(v) >= pred.labels.size()) continue;
-          const float pg = pred.probs[size_t(v) * 3], pb = pred.probs[size_t(v) * 3 + 1],
-                      pt = pred.probs[size_t(v) * 3 + 2];
-          pl.p_ground[i] = pg;
-          pl.p_building[i] = (pb + pt) > 1e-12f ? pb / (pb + pt) : 0.5f;
-          pl.label[i] = pred.labels[v];
-        }
-        prep.add(postprocess(tb.cloud, any_rgb, post_rgb_scale, pl, post));
-        for (size_t i = 0; i < n; ++i) {
-          if (!tb.core[i]) continue;
-          const uint64_t id = tb.index[i];
-          store.set(id, pl.label[i]);
-          if (cfg.probabilities && pl.label[i] != kIgnore) {
-            const float pg = pl.p_ground[i], png = 1.f - pg;
-            store.set_probs(id, pg, png * pl.p_building[i], png * (1.f - pl.p_building[i]));
-          }
-        }
-        s_post += thread_cpu() - ta;
-        buckets.remove(tb.ix, tb.iy);
-      }
+      const std::vector<std::array<int, 2>> tiles(work.begin() + gi * B, work.begin() + std::min(work.size(), gi * B + B));
+      const GroupStats st = segment_group(buckets, tiles, plan, col, model, cfg, store);
       std::lock_guard<std::mutex> lk(mu);
-      rep.voxels += nvox;
-      rep.seconds_voxelize += s_vox;
-      rep.seconds_model += s_model;
-      rep.seconds_post += s_post;
-      rep.post.add(prep);
-      prog.add(tbs.size());
+      rep.voxels += st.voxels;
+      rep.seconds_voxelize += st.s_vox;
+      rep.seconds_model += st.s_model;
+      rep.seconds_post += st.s_post;
+      rep.post.add(st.post);
+      prog.add(tiles.size());
     } catch (...) {
       std::lock_guard<std::mutex> lk(mu);
       if (!failure) failure = std::current_exception();
@@ -286,14 +372,32 @@ InferReport run_inference(const std::string& input, const std::string& output, c
   }
   if (failure) std::rethrow_exception(failure);
   prog.finish();
-  rep.post.clean_skipped_no_rgb = cfg.post.building_clean.enabled && !any_rgb;
-  rep.unlabelled = store.count_unlabelled();
+}
 
-  // ---- pass 2: write
-  t0 = clk::now();
-  reader.reset();
-  rep.las_patched = write_labelled(input, output, store, cfg.classes);
-  rep.seconds_write = since(t0);
+}  // namespace
+
+InferReport run_inference(const std::string& input, const std::string& output, const Hierarchy& model,
+                          const InferConfig& cfg, const CatalogScope* scope) {
+  const auto t_start = clk::now();
+  InferReport rep;
+  auto reader = open_reader(input);
+  const RunPlan plan = plan_run(input, *reader, model, cfg, scope, rep);
+  RunScratch tmp(cfg.temp_dir);
+  {
+    TileBucketer buckets(plan.tiling, plan.z_ref, tmp.path(), reader->header().has_rgb,
+                         size_t(cfg.bucket_buffer_mb) << 20);
+    buckets.set_window(plan.window);
+    const ColourScale col = bucket_pass(input, *reader, buckets, plan, cfg, scope, rep);
+    LabelStore store(tmp.path(), rep.points, cfg.probabilities);
+    segment_tiles(buckets, plan, col, model, cfg, store, rep);
+    rep.post.clean_skipped_no_rgb = cfg.post.building_clean.enabled && !col.any;
+    rep.unlabelled = store.count_unlabelled();
+    // pass 2: write
+    const auto t0 = clk::now();
+    reader.reset();
+    rep.las_patched = write_labelled(input, output, store, cfg.classes);
+    rep.seconds_write = since(t0);
+  }
   rep.seconds_total = since(t_start);
   return rep;
 }

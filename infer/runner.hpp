@@ -17,13 +17,23 @@
 // Memory: the bucket write buffer (bucket_buffer_mb), one read chunk, and
 // one tile per worker thread; the label file is 1 byte per point (4 with
 // probabilities) of page cache. The temporary files need about 32 bytes per
-// point times (1 + halo overlap) of disk, beside the output by default.
+// point times (1 + halo overlap) of disk, in a per-run scratch folder under
+// temp_dir ($TMPDIR by default; infer/scratch.hpp removes those of dead runs).
+//
+// Catalog members (CatalogScope, infer/catalog.hpp): the tiling and z_ref come
+// from the whole catalog's extent, only the tiles owning this file's points
+// are bucketed, and the points of the neighbouring files inside those tiles'
+// halos are streamed in as context (labelled, never written), so that a tile
+// at a file border sees what it would see in one merged file.
 #pragma once
 #include <cstdint>
+#include <Eigen/Core>
 #include <string>
+#include <vector>
 
 #include "data/core/classes.hpp"
 #include "data/core/config.hpp"
+#include "data/tiles/voxel.hpp"
 #include "infer/postprocess.hpp"
 
 namespace terraseg {
@@ -35,7 +45,7 @@ struct InferConfig {
   bool probabilities = false;       // write prob_ground/prob_building/prob_tree extra bytes
   int chunk_points = 1000000;       // points per streamed read
   int bucket_buffer_mb = 64;        // write buffer of the tile buckets
-  std::string temp_dir;             // "" = the output's folder
+  std::string temp_dir;             // "" = $TMPDIR, else /tmp (a per-run folder inside)
   int batch_tiles = 4;              // tiles per forward pass of G and S (per worker)
   int tta = 1;                      // test-time augmentation: grid symmetries averaged (Hierarchy::predict)
   int tile_xy = 0;                  // 0: the checkpoint's tile core (voxels per side)
@@ -53,7 +63,8 @@ struct InferConfig {
     v("chunk_points", chunk_points, "points per streamed read", config::in_range<int>(1000, 100000000));
     v("bucket_buffer_mb", bucket_buffer_mb, "MB of write buffer for the temporary tile files",
       config::in_range<int>(1, 65536));
-    v("temp_dir", temp_dir, "folder of the temporary files (\"\" = the output's folder)");
+    v("temp_dir", temp_dir,
+      "scratch folder (per-run subfolder; those of dead runs are removed); \"\" = $TMPDIR, else /tmp");
     v("batch_tiles", batch_tiles,
       "tiles per forward pass of G and S in each worker (batching cuts model time ~30%; memory grows with it)",
       config::in_range<int>(1, 64));
@@ -83,14 +94,27 @@ struct InferReport {
   // with one torch thread per worker the model's work is on that thread);
   // the others are wall-clock.
   PostprocessReport post;
+  uint64_t context_records = 0;  // tile records of neighbouring catalog files' points (context)
+  uint64_t context_read = 0;    // points streamed from neighbouring files to find them
+  double seconds_context = 0;   // wall-clock of those reads (inside seconds_bucket)
   bool las_patched = false;
   bool used_rgb = false;
   double xy_metres_per_unit = 1, z_metres_per_unit = 1;
   std::string summary() const;  // multi-line, human readable
 };
 
+// A file of a catalog: the catalog's extent (metres) fixes the tiling and
+// z_ref; `context` files are read for their points near this file.
+struct CatalogScope {
+  Eigen::Vector3d min_m{0, 0, 0}, max_m{0, 0, 0};
+  std::vector<std::string> context;
+};
+
 InferReport run_inference(const std::string& input, const std::string& output, const Hierarchy& model,
-                          const InferConfig& cfg);
+                          const InferConfig& cfg, const CatalogScope* scope = nullptr);
+
+// The voxel grid of a run (the checkpoint's, with tile_xy/halo overrides).
+VoxelConfig inference_voxel_config(const Hierarchy& model, const InferConfig& cfg);
 
 // Default checkpoint folder: $TERRASEG_MODELS/default when set, else
 // <binary dir>/../../models/default, else ./models/default. Returns the

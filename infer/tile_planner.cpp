@@ -13,8 +13,34 @@ namespace terraseg {
 void TileBucketer::owner(double x, double y, int& ix, int& iy) const {
   ix = static_cast<int>(std::floor((x - plan_.grid_origin.x()) / plan_.tile_size));
   iy = static_cast<int>(std::floor((y - plan_.grid_origin.y()) / plan_.tile_size));
-  ix = std::clamp(ix, 0, plan_.nx_tiles - 1);
-  iy = std::clamp(iy, 0, plan_.ny_tiles - 1);
+  ix = std::clamp(ix, wx0_, wx1_);
+  iy = std::clamp(iy, wy0_, wy1_);
+}
+
+TileWindow tiles_covering(const Tiling& t, const Eigen::Vector2d& min_m, const Eigen::Vector2d& max_m) {
+  TileWindow w;
+  t.tile_of(min_m.x(), min_m.y(), w.ix0, w.iy0);
+  t.tile_of(max_m.x(), max_m.y(), w.ix1, w.iy1);
+  w.ix0 = std::clamp(w.ix0, 0, t.nx_tiles - 1);
+  w.iy0 = std::clamp(w.iy0, 0, t.ny_tiles - 1);
+  w.ix1 = std::clamp(w.ix1, w.ix0, t.nx_tiles - 1);
+  w.iy1 = std::clamp(w.iy1, w.iy0, t.ny_tiles - 1);
+  return w;
+}
+
+void TileWindow::extent(const Tiling& t, Eigen::Vector2d& lo, Eigen::Vector2d& hi) const {
+  lo = t.core_min(ix0, iy0) - Eigen::Vector2d(t.halo, t.halo);
+  hi = t.core_min(ix1, iy1) + Eigen::Vector2d(t.tile_size + t.halo, t.tile_size + t.halo);
+}
+
+void TileBucketer::set_window(const TileWindow& w) {
+  if (w.ix0 < 0 || w.iy0 < 0 || w.ix1 >= plan_.nx_tiles || w.iy1 >= plan_.ny_tiles || w.ix0 > w.ix1 ||
+      w.iy0 > w.iy1)
+    throw Error("tile bucketer", "window outside the tiling");
+  wx0_ = w.ix0;
+  wy0_ = w.iy0;
+  wx1_ = w.ix1;
+  wy1_ = w.iy1;
 }
 
 size_t TileBatch::num_core() const {
@@ -32,6 +58,8 @@ TileBucketer::TileBucketer(Tiling plan, double z_ref, std::string temp_dir, bool
   records_.assign(n, 0);
   owned_.assign(n, 0);
   created_.assign(n, 0);
+  wx1_ = plan_.nx_tiles - 1;
+  wy1_ = plan_.ny_tiles - 1;
 }
 
 TileBucketer::~TileBucketer() {
@@ -41,7 +69,7 @@ TileBucketer::~TileBucketer() {
 
 std::string TileBucketer::path(int id) const { return dir_ + "/tile_" + std::to_string(id) + ".bin"; }
 
-void TileBucketer::add(const PointCloud& c, uint64_t first_index) {
+void TileBucketer::add(const PointCloud& c, uint64_t first_index, bool context) {
   if (finished_) throw Error("tile bucketer", "add() after finish()");
   if (c.empty()) return;
   const bool rgb = keep_rgb_ && c.has_rgb();
@@ -53,7 +81,7 @@ void TileBucketer::add(const PointCloud& c, uint64_t first_index) {
     int own[2];
     owner(x, y, own[0], own[1]);
     Record r{};  // zeroed: no colour, no return information, zero padding
-    r.index = first_index + i;
+    r.index = context ? kContextIndex : first_index + i;
     r.z = static_cast<float>(z - z_ref_);
     if (returns) r.ret = return_bits(c.return_number[i], c.number_of_returns[i]);
     if (rgb) {
@@ -65,15 +93,18 @@ void TileBucketer::add(const PointCloud& c, uint64_t first_index) {
     const double fx = (x - plan_.grid_origin.x()) / t, fy = (y - plan_.grid_origin.y()) / t;
     int x0 = static_cast<int>(std::floor(fx - h / t)), x1 = static_cast<int>(std::floor(fx + h / t));
     int y0 = static_cast<int>(std::floor(fy - h / t)), y1 = static_cast<int>(std::floor(fy + h / t));
-    x0 = std::max(x0, 0);
-    y0 = std::max(y0, 0);
-    x1 = std::min(x1, plan_.nx_tiles - 1);
-    y1 = std::min(y1, plan_.ny_tiles - 1);
-    // The owner is always included (clamping puts out-of-grid points there).
-    x0 = std::min(x0, own[0]);
-    y0 = std::min(y0, own[1]);
-    x1 = std::max(x1, own[0]);
-    y1 = std::max(y1, own[1]);
+    x0 = std::max(x0, wx0_);
+    y0 = std::max(y0, wy0_);
+    x1 = std::min(x1, wx1_);
+    y1 = std::min(y1, wy1_);
+    if (context) {
+      own[0] = own[1] = -1;  // owned by no tile here
+    } else {  // the owner is always included (clamping puts out-of-grid points there)
+      x0 = std::min(x0, own[0]);
+      y0 = std::min(y0, own[1]);
+      x1 = std::max(x1, own[0]);
+      y1 = std::max(y1, own[1]);
+    }
     for (int ty = y0; ty <= y1; ++ty)
       for (int tx = x0; tx <= x1; ++tx) {
         const Eigen::Vector2d cm = plan_.core_min(tx, ty);
@@ -84,6 +115,7 @@ void TileBucketer::add(const PointCloud& c, uint64_t first_index) {
         buf_[id].push_back(r);
         ++records_[id];
         owned_[id] += r.core;
+        context_records_ += context;
         ++buffered_;
       }
     if (buffered_ >= budget_records_) flush_all();

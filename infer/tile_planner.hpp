@@ -8,6 +8,11 @@
 // it (half-open [min, min + tile) squares). It is also copied into the halo of
 // every neighbouring tile whose extended square contains it; those copies are
 // flagged `core = false` and only give context.
+//
+// Catalogs (infer/catalog.hpp): the plan is the whole catalog's grid, a
+// window restricts the records to the tiles that own the points of one file,
+// and the points of neighbouring files are added as context only (never
+// owned, never written; kContextIndex).
 #pragma once
 #include <Eigen/Core>
 #include <array>
@@ -31,6 +36,18 @@ struct TileBatch {
   size_t num_core() const;
 };
 
+// A rectangle of tiles (inclusive indices) of a tiling.
+struct TileWindow {
+  int ix0 = 0, iy0 = 0, ix1 = -1, iy1 = -1;
+  // World metres covered by the window's tiles grown by the halo.
+  void extent(const Tiling& t, Eigen::Vector2d& lo, Eigen::Vector2d& hi) const;
+};
+// The tiles whose cores hold [min_m, max_m] (world metres), clamped to the grid.
+TileWindow tiles_covering(const Tiling& t, const Eigen::Vector2d& min_m, const Eigen::Vector2d& max_m);
+
+// Index of the context points (they belong to no record of the input).
+constexpr uint64_t kContextIndex = ~uint64_t(0);
+
 // Pass-1 sink: add() chunks in input order, then finish(), then load() tiles.
 class TileBucketer {
  public:
@@ -43,8 +60,13 @@ class TileBucketer {
   TileBucketer(const TileBucketer&) = delete;
   TileBucketer& operator=(const TileBucketer&) = delete;
 
+  // Only tiles ix0..ix1 x iy0..iy1 (inclusive) get records; owners are
+  // clamped into the window. Call before add(). Default: the whole plan.
+  void set_window(const TileWindow& w);
   // chunk: x/y/z in metres (origin included); first_index = input index of chunk[0].
-  void add(const PointCloud& chunk_metres, uint64_t first_index);
+  // context: points of another file, copied into the (windowed) tiles whose
+  // extended square contains them with core = 0 and index kContextIndex.
+  void add(const PointCloud& chunk_metres, uint64_t first_index, bool context = false);
   void finish();
   // Number of records (core + halo) and of owned points of a tile.
   uint64_t records(int ix, int iy) const { return records_[id(ix, iy)]; }
@@ -52,6 +74,8 @@ class TileBucketer {
   // World z (metres) the loaded tiles' z are relative to.
   double z_ref() const { return z_ref_; }
   uint64_t total_owned() const;
+  // Records of context points (a point in two tiles' halos counts twice).
+  uint64_t context_records() const { return context_records_; }
   TileBatch load(int ix, int iy) const;
   // Frees the disk space of a tile once processed.
   void remove(int ix, int iy);
@@ -81,7 +105,8 @@ class TileBucketer {
   std::vector<std::vector<Record>> buf_;
   std::vector<uint64_t> records_, owned_;
   std::vector<uint8_t> created_;
-  uint64_t bytes_written_ = 0;
+  int wx0_ = 0, wy0_ = 0, wx1_ = 0, wy1_ = 0;  // window (inclusive)
+  uint64_t bytes_written_ = 0, context_records_ = 0;
   double z_ref_ = 0;  // world z (metres) subtracted before storing as float
   bool finished_ = false;
 };
