@@ -9,6 +9,7 @@ find_package(ZLIB REQUIRED)
 find_package(Threads REQUIRED)
 find_package(nanoflann REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 find_package(PROJ REQUIRED CONFIG)
 find_package(assimp REQUIRED)
 # Meshes: Debian ships tinygltf as a shared library (stb_image inside) and Draco.

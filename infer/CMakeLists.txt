@@ -1,3 +1,3 @@
-# terraseg_infer: tile planner/streaming, predictor, back-projection, post-processing.
-terraseg_library(NAME infer DEPS terraseg_model terraseg_io)
+# terraseg_infer: catalogs, shards and manifests, tile planner/streaming, predictor, back-projection, post-processing.
+terraseg_library(NAME infer DEPS terraseg_model terraseg_io nlohmann_json::nlohmann_json)
 target_link_libraries(terraseg-infer PRIVATE terraseg_mesh)

@@ -99,6 +99,7 @@ struct RunPlan {
   Tiling tiling;
   TileWindow window;  // the tiles bucketed: all of them, or a catalog file's
   double z_ref = 0, mxy = 1, mz = 1;
+  const CoordinateGrid* grid = nullptr;  // catalog members: the shared LAS grid
 };
 
 // Colour found in pass 1: used at all, and its scale (8- or 16-bit data).
@@ -158,6 +159,7 @@ RunPlan plan_run(const std::string& input, PointReader& reader, const Hierarchy&
     plan.tiling = make_tiling(plan.vcfg, scope->min_m.head<2>(), scope->max_m.head<2>());
     plan.z_ref = std::floor(scope->min_m.z());
     plan.window = tiles_covering(plan.tiling, fmin, fmax);
+    plan.grid = &scope->grid;
   } else {
     plan.tiling = make_tiling(plan.vcfg, fmin, fmax);
     plan.z_ref = std::floor(bmin.z() * plan.mz);
@@ -171,6 +173,7 @@ RunPlan plan_run(const std::string& input, PointReader& reader, const Hierarchy&
 // returns the largest colour channel value seen. `count` = points read.
 uint16_t stream_points(PointReader& reader, TileBucketer& buckets, const RunPlan& plan, int chunk_points,
                        bool context, log::Progress& prog, uint64_t& count) {
+  bool on_grid = true;
   PointCloud chunk;
   uint16_t rgb_max = 0;
   count = 0;
@@ -181,20 +184,26 @@ uint16_t stream_points(PointReader& reader, TileBucketer& buckets, const RunPlan
       const uint16_t m = std::max({c[0], c[1], c[2]});
       rgb_max = std::max(rgb_max, m);
     }
+    if (plan.grid) on_grid = rebase_chunk(chunk, *plan.grid) && on_grid;
     to_metres(chunk, plan.mxy, plan.mz);
     buckets.add(chunk, count, context);
     count += n;
     if (!context) prog.add(n);
   }
+  if (plan.grid && plan.grid->valid && !on_grid)
+    log::warn("catalog: some points are not on the catalog's LAS grid (scale/offset); borders may differ in the "
+              "last float bit");
   return rgb_max;
 }
 
-// The neighbouring files' points inside the window's halo band, as context.
-uint16_t stream_context(const CatalogScope& scope, TileBucketer& buckets, const RunPlan& plan, int chunk_points,
-                        log::Progress& prog, InferReport& rep) {
+// The neighbouring files' points inside the window's halo band, as context:
+// files [first, last) of the scope.
+uint16_t stream_context(const CatalogScope& scope, size_t first, size_t last, TileBucketer& buckets,
+                        const RunPlan& plan, int chunk_points, log::Progress& prog, InferReport& rep) {
   const auto t0 = clk::now();
   uint16_t rgb_max = 0;
-  for (const std::string& path : scope.context) {
+  for (size_t k = first; k < last; ++k) {
+    const std::string& path = scope.context[k];
     auto reader = open_reader(path);
     const double mxy = metres_per_unit(reader->header().crs.horizontal_units);
     const double mz = metres_per_unit(reader->header().crs.vertical_units);
@@ -204,7 +213,7 @@ uint16_t stream_context(const CatalogScope& scope, TileBucketer& buckets, const 
     rep.context_read += n;
   }
   rep.context_records = buckets.context_records();
-  rep.seconds_context = since(t0);
+  rep.seconds_context += since(t0);
   return rgb_max;
 }
 
@@ -217,8 +226,12 @@ ColourScale bucket_pass(const std::string& input, PointReader& reader, TileBucke
   uint16_t rgb_max = 0;
   {
     log::Progress prog("read + bucket", hdr.point_count);
-    rgb_max = stream_points(reader, buckets, plan, cfg.chunk_points, false, prog, count);
-    if (scope) rgb_max = std::max(rgb_max, stream_context(*scope, buckets, plan, cfg.chunk_points, prog, rep));
+    const size_t before = scope ? std::min(scope->context_before, scope->context.size()) : 0;
+    if (scope) rgb_max = stream_context(*scope, 0, before, buckets, plan, cfg.chunk_points, prog, rep);
+    rgb_max = std::max(rgb_max, stream_points(reader, buckets, plan, cfg.chunk_points, false, prog, count));
+    if (scope)
+      rgb_max = std::max(rgb_max, stream_context(*scope, before, scope->context.size(), buckets, plan,
+                                                 cfg.chunk_points, prog, rep));
     buckets.finish();
   }
   if (count != hdr.point_count)

@@ -34,6 +34,7 @@
 #include "data/core/classes.hpp"
 #include "data/core/config.hpp"
 #include "data/tiles/voxel.hpp"
+#include "infer/catalog.hpp"
 #include "infer/postprocess.hpp"
 
 namespace terraseg {
@@ -104,10 +105,14 @@ struct InferReport {
 };
 
 // A file of a catalog: the catalog's extent (metres) fixes the tiling and
-// z_ref; `context` files are read for their points near this file.
+// z_ref; `context` files are read for their points near this file. The files
+// are streamed in catalog order (context_before, the input, the others), so
+// a tile's points come in the same order whichever of its files is labelled.
 struct CatalogScope {
   Eigen::Vector3d min_m{0, 0, 0}, max_m{0, 0, 0};
+  CoordinateGrid grid;  // the shared LAS grid: chunks re-based onto it (when valid)
   std::vector<std::string> context;
+  size_t context_before = 0;  // context[0..context_before) precede the input in the catalog
 };
 
 InferReport run_inference(const std::string& input, const std::string& output, const Hierarchy& model,

@@ -6,7 +6,8 @@ PKGS=(
   build-essential cmake pkg-config ccache git python3 time bc
   libtorch-dev libeigen3-dev libpcl-dev libhdf5-dev hdf5-tools libyaml-cpp-dev
   libgtest-dev libgmock-dev libproj-dev proj-data libassimp-dev libtinygltf-dev libdraco-dev
-  libnanoflann-dev libcli11-dev libpng-dev zlib1g-dev
+  libnanoflann-dev libcli11-dev libpng-dev zlib1g-dev nlohmann-json3-dev
+  slurm-wlm munge
   clang-14 libclang-rt-14-dev
 )
 missing=()

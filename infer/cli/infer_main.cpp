@@ -1,11 +1,14 @@
 // terraseg-infer --input IN --output OUT [--checkpoint CKPT] [--config C] [--quiet]
-// Segments a point cloud of any size into ground / building / tree (see infer/runner.hpp).
+// terraseg-infer --input A --input B... | DIR | 'GLOB' --output-dir D [--shard I/N] [--resume]
+// Segments a point cloud of any size into ground / building / tree (see
+// infer/runner.hpp); a catalog of files as one scene (infer/catalog_job.hpp).
 #include <filesystem>
 #include <iostream>
 
 #include "data/cli/cli_util.hpp"
 #include "data/core/error.hpp"
 #include "data/core/log.hpp"
+#include "infer/catalog_job.hpp"
 #include "infer/runner.hpp"
 #include "model/hierarchy.hpp"
 #include "data/mesh/mesh_sample.hpp"
@@ -18,10 +21,20 @@ int main(int argc, char** argv) {
     CLI::App app{"Segment an aerial point cloud (LAS/PLY) into ground (2), building (6), tree (5); "
                  "1 = not labelled. Every input field is kept; only the classification changes."};
     app.name("terraseg-infer");
-    std::string input, output, checkpoint;
-    bool report_json = false;
-    app.add_option("--input,-i", input, "input point cloud (.las or .ply)");
-    app.add_option("--output,-o", output, "output point cloud (.las or .ply)");
+    std::vector<std::string> inputs;
+    std::string output, output_dir, checkpoint, shard, tmp_dir;
+    bool report_json = false, resume = false, no_context = false;
+    app.add_option("--input,-i", inputs,
+                   "input point cloud (.las or .ply); with --output-dir: several files, folders or globs (a catalog)");
+    app.add_option("--output,-o", output, "output point cloud (.las or .ply), for one input");
+    app.add_option("--output-dir", output_dir,
+                   "catalog mode: one labelled file per input here, same name, plus manifest-<I>-of-<N>.json");
+    app.add_option("--shard", shard,
+                   "catalog mode: label shard I of N (I/N, points-balanced; default SLURM_ARRAY_TASK_ID/COUNT, else 0/1)");
+    app.add_flag("--resume", resume, "catalog mode: skip outputs that the folder's manifests record as complete");
+    app.add_flag("--no-context", no_context,
+                 "catalog mode: do not read neighbouring files' points within the halo (borders then differ)");
+    app.add_option("--tmp-dir", tmp_dir, "scratch folder (same as --set temp_dir=...; default $TMPDIR, else /tmp)");
     app.add_option("--checkpoint,-c", checkpoint,
                    "checkpoint folder (default: $TERRASEG_MODELS/default or <bin>/../../models/default)");
     bool probs = false;
@@ -34,11 +47,18 @@ int main(int argc, char** argv) {
     InferConfig cfg;
     if (!cli::load_config(common, cfg)) return 0;
     if (probs) cfg.probabilities = true;
-    if (input.empty() || output.empty()) {
-      std::fprintf(stderr, "terraseg-infer: --input and --output are required (see --help)\n");
+    if (!tmp_dir.empty()) cfg.temp_dir = tmp_dir;
+    const bool catalog = !output_dir.empty();
+    if (inputs.empty() || (catalog ? !output.empty() : (output.empty() || inputs.size() != 1))) {
+      std::fprintf(stderr,
+                   "terraseg-infer: give --input IN --output OUT, or --input ... --output-dir DIR (see --help)\n");
       return 2;
     }
-    if (!std::filesystem::exists(input)) throw Error(input, "no such file");
+    if (!catalog && !std::filesystem::exists(inputs[0])) throw Error(inputs[0], "no such file");
+    if (!catalog && (!shard.empty() || resume || no_context))
+      throw Error("terraseg-infer", "--shard, --resume and --no-context need --output-dir");
+    CatalogJob job;
+    job.shard = shard.empty() ? shard_from_env() : parse_shard(shard);
     const bool explicit_ckpt = !checkpoint.empty();
     if (!explicit_ckpt) checkpoint = default_checkpoint(argv[0]);
     if (!std::filesystem::exists(std::filesystem::path(checkpoint) / "model.yaml"))
@@ -47,7 +67,19 @@ int main(int argc, char** argv) {
                                               "TERRASEG_MODELS to the folder holding default/)");
     Hierarchy model = Hierarchy::load(checkpoint);
     log::info("checkpoint " + checkpoint);
-    InferReport rep = run_inference(input, output, model, cfg);
+    if (catalog) {
+      job.inputs = inputs;
+      job.output_dir = output_dir;
+      job.resume = resume;
+      job.context = !no_context;
+      job.model_digest = checkpoint_digest(checkpoint);
+      const CatalogJobReport rep = run_catalog(job, model, cfg);
+      log::info(rep.summary());
+      if (report_json) std::cout << rep.summary() << "\n";
+      if (rep.failed > 0) throw Error(rep.manifest, std::to_string(rep.failed) + " file(s) failed (see the manifest)");
+      return 0;
+    }
+    InferReport rep = run_inference(inputs[0], output, model, cfg);
     log::info(rep.summary());
     if (report_json) std::cout << rep.summary() << "\n";
     return 0;
