@@ -6,7 +6,7 @@ probabilities: false
 chunk_points: 1000000
 # MB of write buffer for the temporary tile files
 bucket_buffer_mb: 64
-# folder of the temporary files ("" = the output's folder)
+# scratch folder (per-run subfolder; those of dead runs are removed); "" = $TMPDIR, else /tmp
 temp_dir: ""
 # tiles per forward pass of G and S in each worker (batching cuts model time ~30%; memory grows with it)
 batch_tiles: 4

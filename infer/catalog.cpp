@@ -103,24 +103,28 @@ CoordinateGrid shared_grid(const std::vector<CatalogFile>& files) {
 
 bool rebase_chunk(PointCloud& c, const CoordinateGrid& g) {
   if (!g.valid || !c.las.valid || c.las.scale != g.scale) return false;
-  int64_t shift[3];
+  int64_t shift[3], steps[3];  // file steps -> catalog steps; chunk origin in file steps
   for (int a = 0; a < 3; ++a) {
     const double d = (c.las.offset[a] - g.offset[a]) / g.scale[a];
-    const double oc = (c.origin[a] - c.las.offset[a]) / g.scale[a];  // the chunk origin's step on its own grid
+    const double oc = (c.origin[a] - c.las.offset[a]) / g.scale[a];
     if (!whole_steps(d) || !whole_steps(oc)) return false;
-    shift[a] = std::llround(d) + std::llround(oc) - g.o[a];
+    shift[a] = std::llround(d);
+    steps[a] = std::llround(oc);
   }
-  if (shift[0] == 0 && shift[1] == 0 && shift[2] == 0 && c.origin == g.origin) return true;
-  // Float coordinates hold whole steps exactly enough to recover them below 2^22 steps.
-  for (const auto& p : c.xyz)
-    for (int a = 0; a < 3; ++a)
-      if (std::abs(p[a] / g.scale[a]) >= 4194304.0) return false;
-  for (auto& p : c.xyz)
+  const bool stored = c.las_grid.size() == c.size();
+  // Without the stored integers, float coordinates give the steps back exactly below 2^22 steps.
+  if (!stored)
+    for (const auto& p : c.xyz)
+      for (int a = 0; a < 3; ++a)
+        if (std::abs(p[a] / g.scale[a]) >= 4194304.0) return false;
+  for (size_t i = 0; i < c.size(); ++i)
     for (int a = 0; a < 3; ++a) {
-      const int64_t k = std::llround(double(p[a]) / g.scale[a]) + shift[a];
-      p[a] = static_cast<float>(k * g.scale[a]);
+      const int64_t x = stored ? int64_t(c.las_grid[i][a]) : std::llround(double(c.xyz[i][a]) / g.scale[a]) + steps[a];
+      // As the LAS reader converts: float((X - o) * scale), X on the catalog's grid.
+      c.xyz[i][a] = static_cast<float>((x + shift[a] - g.o[a]) * g.scale[a]);
     }
   c.origin = g.origin;
+  c.las_grid.clear();  // no longer this origin's
   return true;
 }
 
