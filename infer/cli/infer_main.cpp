@@ -25,8 +25,8 @@ int main(int argc, char** argv) {
     std::string output, output_dir, checkpoint, shard, tmp_dir;
     bool report_json = false, resume = false, no_context = false;
     app.add_option("--input,-i", inputs,
-                   "input point cloud (.las or .ply); with --output-dir: several files, folders or globs (a catalog)");
-    app.add_option("--output,-o", output, "output point cloud (.las or .ply), for one input");
+                   "input point cloud (.las, .laz or .ply); with --output-dir: several files, folders or globs (a catalog)");
+    app.add_option("--output,-o", output, "output point cloud (.las, .laz or .ply), for one input");
     app.add_option("--output-dir", output_dir,
                    "catalog mode: one labelled file per input here, same name, plus manifest-<I>-of-<N>.json");
     app.add_option("--shard", shard,
