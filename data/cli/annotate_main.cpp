@@ -21,7 +21,7 @@ int main(int argc, char** argv) {
   cli::CommonOptions common;
   std::string in, out;
   bool from_cls = false, explain = false;
-  app.add_option("--input", in, "input cloud (LAS/PLY)");
+  app.add_option("--input", in, "input cloud (LAS/LAZ/PLY)");
   app.add_option("--output", out, "output cloud (.las, .laz or .ply)");
   app.add_flag("--ground-from-classification", from_cls,
                "take ground from the input's classification (same as --set ground.source=classification)");

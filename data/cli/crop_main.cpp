@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
   cli::CommonOptions common;
   std::string in, out, bbox, polygon, half, split_at, report;
   bool outliers = false;
-  app.add_option("--input", in, "input cloud (LAS/PLY)");
+  app.add_option("--input", in, "input cloud (LAS/LAZ/PLY)");
   app.add_option("--output", out, "output cloud (.las, .laz or .ply)");
   app.add_option("--bbox", bbox, "keep xmin,ymin,xmax,ymax (world coordinates of the file, inclusive)");
   app.add_option("--polygon", polygon, "keep points inside this polygon file (text 'x y' lines or GeoJSON-like)");

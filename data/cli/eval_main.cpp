@@ -32,7 +32,7 @@ int main(int argc, char** argv) {
   bool ground_errors_flag = false;
   double tolerance = -1;
   bool quiet = false;
-  app.add_option("--truth", truth_paths, "truth cloud (LAS/PLY with classification); repeat for several files")
+  app.add_option("--truth", truth_paths, "truth cloud (LAS/LAZ/PLY with classification); repeat for several files")
       ->required();
   app.add_option("--pred", pred_paths,
                  "predicted cloud, same points in the same order; repeat in the order of --truth "

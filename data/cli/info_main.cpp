@@ -62,7 +62,7 @@ struct Stats {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"terraseg-info: point count, format, bounds, CRS, classes and colour of a LAS/PLY file"};
+  CLI::App app{"terraseg-info: point count, format, bounds, CRS, classes and colour of a LAS/LAZ/PLY file"};
   app.name("terraseg-info");
   std::string file;
   bool json = false, quiet = false;

@@ -15,7 +15,7 @@ using namespace terraseg;
 int main(int argc, char** argv) {
   terraseg::enable_mesh_inputs();  // mesh inputs are sampled to points
   return cli::run("terraseg-infer", [&]() -> int {
-    CLI::App app{"Segment an aerial point cloud (LAS/PLY) into ground (2), building (6), tree (5); "
+    CLI::App app{"Segment an aerial point cloud (LAS/LAZ/PLY) into ground (2), building (6), tree (5); "
                  "1 = not labelled. Every input field is kept; only the classification changes."};
     app.name("terraseg-infer");
     std::string input, output, checkpoint;
