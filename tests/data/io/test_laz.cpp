@@ -198,6 +198,23 @@ TEST(Laz, StreamedWritesZeroAndOnePointFiles) {
   }
   write_cloud(c, t.file("s.las"), o);
   expect_same_records(records_of(t.file("s.las")), records_of(t.file("s.laz")), "streamed");
+  // EVLRs after the chunk table.
+  {
+    PointCloud e = read_cloud(t.file("s.las"));  // with a LAS header, so its records are written
+    LasVlr ev;
+    ev.user_id = "terraseg_test";
+    ev.record_id = 7;
+    ev.extended = true;
+    ev.data.assign(70000, 3);  // too large for a VLR
+    e.las.vlrs.push_back(ev);
+    write_cloud(e, t.file("evlr.laz"), o);
+    write_cloud(e, t.file("evlr.las"), o);
+    expect_same_records(records_of(t.file("evlr.las")), records_of(t.file("evlr.laz")), "with an EVLR");
+    const PointCloud back = read_cloud(t.file("evlr.laz"));
+    bool found = false;
+    for (const auto& v : back.las.vlrs) found |= v.user_id == "terraseg_test" && v.data == ev.data;
+    EXPECT_TRUE(found);
+  }
   // Zero points.
   write_cloud(c.empty_like(), t.file("zero.laz"), o);
   auto r = open_reader(t.file("zero.laz"));
