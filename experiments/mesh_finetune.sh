@@ -6,7 +6,7 @@
 #   2. terraseg-prepare straight from the meshes (--mesh-config configs/mesh-sum.yaml:
 #      face labels -> classification), so no intermediate point file;
 #   3. terraseg-train --init models/default --freeze ground (model S fine-tuned,
-#      G kept), EPOCHS epochs of at most MAX_TILES tiles, one thread, nice 10;
+#      G kept; FREEZE=none trains both), EPOCHS epochs of at most MAX_TILES tiles, one thread, nice 10;
 #      BLIND: the colour features the model may not see ("r,g,b,has_colour" keeps
 #      the default's colour-blindness; "" lets it use the mesh colours);
 #   4. both checkpoints through experiments/mesh_labelled_roundtrip.sh on test
@@ -27,6 +27,7 @@ EPOCHS=${EPOCHS:-6}
 MAX_TILES=${MAX_TILES:-60}
 BLIND=${BLIND-r,g,b,has_colour}
 TAG=${TAG:-blind}
+FREEZE=${FREEZE:-ground}
 CFG=configs/mesh-sum.yaml
 mkdir -p "$OUT"
 mesh() {  # mesh STYLE SEED OUT.ply
@@ -55,9 +56,9 @@ blind="[${BLIND}]"
 t1=$(date +%s)
 run="$OUT/run_$TAG"
 [[ -f "$run/last/model.yaml" ]] || nice -n 10 "$BIN/terraseg-train" "${train[@]}" --val "$OUT/val.h5" \
-  --output "$run" --init models/default --config experiments/pretrain.yaml --stage both --freeze ground \
+  --output "$run" --init models/default --config experiments/pretrain.yaml --stage both --freeze "$FREEZE" \
   --set epochs="$EPOCHS" --set max_tiles_per_epoch="$MAX_TILES" --set threads=1 --set "blind_features=$blind" -q
-echo "train ($TAG, blind_features $blind): $(( $(date +%s) - t1 )) s"
+echo "train ($TAG, freeze $FREEZE, blind_features $blind): $(( $(date +%s) - t1 )) s"
 for s in $TEST_SEEDS; do
   for st in aircraft uav; do
     for ck in default "$TAG"; do
