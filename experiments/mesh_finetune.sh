@@ -7,8 +7,9 @@
 #      face labels -> classification), so no intermediate point file;
 #   3. terraseg-train --init models/default --freeze ground (model S fine-tuned,
 #      G kept; FREEZE=none trains both), EPOCHS epochs of at most MAX_TILES tiles, one thread, nice 10;
-#      BLIND: the colour features the model may not see ("r,g,b,has_colour" keeps
-#      the default's colour-blindness; "" lets it use the mesh colours);
+#      BLIND: blind_features for the run; with --init the trainer keeps the
+#      checkpoint's feature normalisation, so from the colour-blind default this
+#      does not make the model see colour (experiments/RESULTS.md, "Labelled meshes");
 #   4. both checkpoints through experiments/mesh_labelled_roundtrip.sh on test
 #      seeds TEST_SEEDS of both styles (never trained on): scores by point and
 #      by face area.
