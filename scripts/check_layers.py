@@ -28,7 +28,7 @@ ALLOWED = {
     "data/label": GEOM,
     "data/tiles": IO + RASTER,
     "data/mesh": GEOM,
-    "data/synth": IO,
+    "data/synth": GEOM + ["data/mesh/"],  # synthetic scenes also as labelled meshes
     "data/cli": IO,
     "model": VOXEL,
     "train": GEOM + ["data/label/", "data/tiles/", "model/"],
@@ -44,12 +44,12 @@ THIRD_PARTY = {
     "data/geom": ["Eigen/", "nanoflann.hpp", "omp.h"],
     "data/label": ["Eigen/", "omp.h"],
     "data/tiles": ["Eigen/", "H5Cpp.h", "hdf5.h", "omp.h"],
-    "data/mesh": ["Eigen/", "assimp/", "tiny_gltf.h", "draco/", "png.h", "yaml-cpp/", "omp.h"],
+    "data/mesh": ["Eigen/", "assimp/", "tiny_gltf.h", "draco/", "png.h", "yaml-cpp/", "omp.h", "nlohmann/"],
     "data/synth": ["Eigen/", "png.h", "zlib.h"],
     "data/cli": ["Eigen/", "CLI/"],
     "model": ["Eigen/", "yaml-cpp/", "terraseg_git_revision.hpp"] + TORCH,
     "train": ["Eigen/", "yaml-cpp/", "png.h", "omp.h"] + TORCH,
-    "infer": ["Eigen/", "omp.h"] + TORCH,
+    "infer": ["Eigen/", "omp.h", "nlohmann/"] + TORCH,
     "fusion": ["Eigen/", "pcl/", "proj.h", "png.h", "yaml-cpp/", "nanoflann.hpp", "omp.h", "nlohmann/"],
 }
 MAIN_EXTRA = ["data/cli/", "data/mesh/mesh_sample.hpp"]
@@ -70,7 +70,7 @@ def layer_of(rel):
 def standard(h):
     """C++ / C / POSIX standard headers: no '/', or sys/..., no extension or .h of libc."""
     return "/" not in h and "." not in h or h.startswith("sys/") or h in {
-        "unistd.h", "fcntl.h", "errno.h", "dirent.h", "signal.h", "time.h", "stdio.h", "stdlib.h", "string.h"}
+        "unistd.h", "glob.h", "fcntl.h", "errno.h", "dirent.h", "signal.h", "time.h", "stdio.h", "stdlib.h", "string.h"}
 
 
 def check(root):

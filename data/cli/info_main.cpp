@@ -86,7 +86,7 @@ Json info_json(const std::string& file, const CloudHeader& h, const Stats& s, ui
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"terraseg-info: point count, format, bounds, CRS, classes and colour of a LAS/PLY file"};
+  CLI::App app{"terraseg-info: point count, format, bounds, CRS, classes and colour of a LAS/LAZ/PLY file"};
   app.name("terraseg-info");
   std::string file;
   bool json = false, quiet = false;
