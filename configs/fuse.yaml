@@ -222,6 +222,8 @@ quality:
   seam_p95_failed: 0.75
   # metres: largest |dz| of the non-rigid field that is ok; above twice this the fusion failed
   field_bound: 2.5
+  # ground-difference observations per control point of the non-rigid field below which the field is suspect (under-determined: the smoothness term, not the data, shapes it)
+  field_support_ok: 1
   # x/y constraint (sqrt of the smallest eigenvalue of the mean horizontal normal outer product) below which x/y is poorly observed (suspect: flat ground cannot fix a horizontal offset)
   xy_constraint_ok: 0.05
   # global search ambiguity (best score / best score of a pose at least 2 cells or 3 degrees away) above which the coarse pose is suspect (repetitive or featureless terrain)

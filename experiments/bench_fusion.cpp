@@ -363,6 +363,10 @@ void run_case(SweepCase& c, const PointCloud& src, const FuseConfig& cfg) {
     c.verdict = r.quality.verdict;
     c.quality = r.quality;
     for (const auto& s : r.quality.reasons) c.reasons += (c.reasons.empty() ? "" : "; ") + s;
+    if (std::getenv("SWEEP_DEBUG"))
+      std::fprintf(stderr, "debug: overlap gap median %.3f p95 %.3f cells %zu; field rms %.3f obs %zu outliers %zu\n",
+                   r.stages.back().overlap.median, r.stages.back().overlap.p95, r.stages.back().overlap.cells,
+                   r.field_stats.rms_residual, r.field_stats.observations, r.field_stats.outliers);
   } catch (const Error& e) {
     c.seconds = since(t0);
     c.verdict = "error";
@@ -377,8 +381,8 @@ double quantile(std::vector<double> v, double q) {
 }
 
 void print_sweep(const std::vector<SweepCase>& cases, double rmse_ok, double seam_ratio_ok) {
-  std::printf("%3s %-28s %-13s %5s %6s %6s %6s %6s %6s | %7s %6s %6s %5s %7s %6s %6s %6s %5s %-8s %s\n", "id", "source",
-              "crop (m)", "dens", "dx", "dy", "dz", "yaw", "bowl", "rmse", "seam95", "floor", "ratio", "overlap", "resid",
+  std::printf("%3s %-28s %-13s %5s %6s %6s %6s %6s %6s | %7s %6s %6s %6s %6s %5s %7s %6s %6s %6s %5s %-8s %s\n", "id", "source",
+              "crop (m)", "dens", "dx", "dy", "dz", "yaw", "bowl", "rmse", "xy", "z", "seam95", "floor", "ratio", "overlap", "resid",
               "xy_c", "ambig", "s", "verdict", "reasons / error");
   std::vector<double> rmse_all, rmse_succ, ratio_all, secs;
   size_t success = 0, ok_bad = 0, n_ok = 0, n_suspect = 0, n_failed = 0, n_error = 0, fail_flagged = 0, fail_total = 0;
@@ -388,9 +392,10 @@ void print_sweep(const std::vector<SweepCase>& cases, double rmse_ok, double sea
     const bool succ = ran && c.err.rmse <= rmse_ok && ratio <= seam_ratio_ok;
     char crop[32];
     std::snprintf(crop, sizeof crop, "%.0fx%.0f", c.gen.crop_size[0], c.gen.crop_size[1]);
-    std::printf("%3d %-28s %-13s %5.2f %6.1f %6.1f %6.1f %6.1f %6.2f | %7.4f %6.3f %6.3f %5.2f %7.3f %6.3f %6.3f %6.3f %5.2f %-8s %s\n",
+    std::printf("%3d %-28s %-13s %5.2f %6.1f %6.1f %6.1f %6.1f %6.2f | %7.4f %6.3f %6.3f %6.3f %6.3f %5.2f %7.3f %6.3f %6.3f %6.3f %5.2f %-8s %s\n",
                 c.id, c.source.c_str(), crop, c.gen.city_density > 0 ? c.gen.city_density : c.source_density,
                 c.gen.offset[0], c.gen.offset[1], c.gen.offset[2], c.gen.yaw_deg, c.gen.bowl, ran ? c.err.rmse : NAN,
+                ran ? c.err.rmse_xy : NAN, ran ? c.err.rmse_z : NAN,
                 ran ? c.seam_p95 : NAN, c.floor_p95, ran ? ratio : NAN, c.quality.overlap_ratio, c.quality.residual_median,
                 c.quality.xy_constraint, c.quality.ambiguity, c.seconds, c.verdict.c_str(),
                 ran ? c.reasons.c_str() : c.error.c_str());
@@ -427,7 +432,7 @@ void print_sweep(const std::vector<SweepCase>& cases, double rmse_ok, double sea
               quantile(secs, 1.0));
 }
 
-void sweep(const std::string& data, int n, uint64_t seed, const FuseConfig& cfg) {
+void sweep(const std::string& data, int n, uint64_t seed, const FuseConfig& cfg, int only) {
   std::mt19937_64 rng(seed);
   const auto& sources = sweep_sources();
   std::vector<SweepCase> cases;
@@ -450,6 +455,7 @@ void sweep(const std::string& data, int n, uint64_t seed, const FuseConfig& cfg)
       c.source = sources[si].name;
       c.source_density = density;
       c.gen = random_case(src, density, rng, seed * 1000 + uint64_t(id));
+      if (only >= 0 && id != only) continue;
       run_case(c, src, cfg);
       std::fprintf(stderr, "case %d (%s): %s rmse %.4f seam %.3f floor %.3f %.2f s\n", id, c.source.c_str(),
                    c.verdict.c_str(), c.err.rmse, c.seam_p95, c.floor_p95, c.seconds);
@@ -509,10 +515,12 @@ int main(int argc, char** argv) {
     int n_cases = 36;
     uint64_t sweep_seed = 1;
     std::vector<std::string> sweep_sets;
+    int only = -1;
     CLI::App* sw = app.add_subcommand("sweep", "robustness sweep: random cases from several real files, fused in memory");
     sw->add_option("--data", data, "folder of the shared real data");
     sw->add_option("--cases", n_cases, "number of cases (dealt to the sources in turn)");
     sw->add_option("--seed", sweep_seed, "seed of the case draw");
+    sw->add_option("--only", only, "run only this case id (the draw is the same)");
     sw->add_option("--set", sweep_sets, "key=value of the fusion config (as terraseg-fuse --set)");
     int rc = cli::parse(app, argc, argv);
     if (rc >= 0) return rc;
@@ -521,7 +529,7 @@ int main(int argc, char** argv) {
       for (const auto& kv : sweep_sets) config::apply(cfg, config::override_node(kv), "--set " + kv);
       config::validate(cfg, "sweep --set");
       log::set_quiet(true);
-      sweep(data, n_cases, sweep_seed, cfg);
+      sweep(data, n_cases, sweep_seed, cfg, only);
     } else if (gen->parsed()) {
       generate(g);
     } else if (ev->parsed()) {

@@ -78,7 +78,7 @@ struct Scorer {
         ++n;
       }
     m = n ? m / double(n) : m0;
-    if (std::abs(m) > cfg.max_offset_z) return false;
+    if (std::abs(m) > cfg.max_offset_z + cfg.tau) return false;  // tau: room for a bowl's mean
     double ss = 0;
     const double t2 = cfg.tau * cfg.tau;
     for (double x : d) ss += std::min((x - m) * (x - m), t2);

@@ -453,6 +453,9 @@ void finish(Work& w) {
   const double dist = w.cfg.quality.overlap_distance > 0 ? w.cfg.quality.overlap_distance
                                                          : std::max(1.0, 2.5 * w.city_spacing);
   q.city_spacing = w.city_spacing;
+  q.has_field = !w.field.empty();
+  const FieldFitStats& fs = r.field_stats;
+  q.field_support = q.has_field ? double(fs.observations) / double(std::max(1, fs.grid_x * fs.grid_y)) : 0.0;
   measure_overlap(corr, *w.crop_target, w.cfg.icp_crop.neighbours, dist, q);
   q.seam_valid = r.stages.back().seam.valid();
   q.seam_p95 = r.stages.back().seam.p95;

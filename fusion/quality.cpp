@@ -88,6 +88,9 @@ void judge(Quality& q, const QualityConfig& cfg) {
                              "seam-gap p95 (m) after the last step (infinite: no border ground overlap)"));
   q.figures.push_back(figure("field_max_abs_dz", q.field_max_abs_dz, cfg.field_bound, 2.0 * cfg.field_bound, false,
                              "largest |dz| (m) of the non-rigid field, against its bound field_bound"));
+  if (q.has_field)
+    q.figures.push_back(figure("field_support", q.field_support, cfg.field_support_ok, none, true,
+                               "ground-difference observations per control point of the non-rigid field"));
   q.figures.push_back(figure("xy_constraint", q.xy_constraint, cfg.xy_constraint_ok, none, true,
                              "how well the overlapping surfaces pin x/y (0 = flat: a horizontal offset is unobservable)"));
   if (q.has_ambiguity)

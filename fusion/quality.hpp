@@ -30,6 +30,7 @@ struct QualityConfig {
   double residual_failed = 0.50;
   double seam_p95_ok = 0.30;         // metres: seam-gap p95 after the last step
   double seam_p95_failed = 0.75;
+  double field_support_ok = 1.0;     // field observations per B-spline control point below which the field is under-determined
   double field_bound = 2.5;          // metres: largest |dz| the non-rigid field may reach (ok); 2x = failed
   double xy_constraint_ok = 0.05;    // sqrt of the smallest eigenvalue of mean(n_xy n_xy^T): 0 = x/y unobservable
   double ambiguity_ok = 0.98;        // global search: best score / best score of a distinct pose (1 = no distinct peak)
@@ -54,6 +55,10 @@ struct QualityConfig {
     v("seam_p95_failed", seam_p95_failed, "metres: final seam-gap p95 above which the fusion failed", config::positive<double>());
     v("field_bound", field_bound, "metres: largest |dz| of the non-rigid field that is ok; above twice this the fusion failed",
       config::positive<double>());
+    v("field_support_ok", field_support_ok,
+      "ground-difference observations per control point of the non-rigid field below which the field is suspect "
+      "(under-determined: the smoothness term, not the data, shapes it)",
+      config::non_negative<double>());
     v("xy_constraint_ok", xy_constraint_ok,
       "x/y constraint (sqrt of the smallest eigenvalue of the mean horizontal normal outer product) below which x/y is "
       "poorly observed (suspect: flat ground cannot fix a horizontal offset)",
@@ -83,6 +88,8 @@ struct Quality {
   double residual_median = 0, residual_p90 = 0;  // point-to-plane, metres, over the overlapping points
   double xy_constraint = 0;
   double field_max_abs_dz = 0;
+  double field_support = 0;     // observations per control point (0 when no field)
+  bool has_field = false;
   double seam_p95 = 0;
   bool seam_valid = false;
   double ambiguity = 0;         // global search (0 when the search did not run)

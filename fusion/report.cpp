@@ -63,6 +63,7 @@ Json quality_json(const Quality& q) {
               {"residual_p90", q.residual_p90},
               {"seam_p95", q.seam_valid ? Json(q.seam_p95) : Json(nullptr)},
               {"field_max_abs_dz", q.field_max_abs_dz},
+              {"field_support", q.has_field ? Json(q.field_support) : Json(nullptr)},
               {"xy_constraint", q.xy_constraint},
               {"global_ambiguity", q.has_ambiguity ? Json(q.ambiguity) : Json(nullptr)},
               {"figures", figs}};

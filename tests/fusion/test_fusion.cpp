@@ -368,6 +368,8 @@ TEST(Quality, VerdictFromThresholds) {
   q.seam_p95 = 0.08;
   q.field_max_abs_dz = 0.5;
   q.xy_constraint = 0.3;
+  q.has_field = true;
+  q.field_support = 3.0;
   q.has_ambiguity = true;
   q.ambiguity = 0.5;
   judge(q, cfg);
@@ -378,6 +380,11 @@ TEST(Quality, VerdictFromThresholds) {
   EXPECT_EQ(q.verdict, "suspect");
   ASSERT_EQ(q.reasons.size(), 1u);
   EXPECT_NE(q.reasons[0].find("xy_constraint"), std::string::npos);
+  q.xy_constraint = 0.3;
+  q.field_support = 0.4;  // fewer observations than control points
+  judge(q, cfg);
+  EXPECT_EQ(q.verdict, "suspect");
+  q.field_support = 3.0;
   q.overlap_ratio = 0.1;
   judge(q, cfg);
   EXPECT_EQ(q.verdict, "failed");
