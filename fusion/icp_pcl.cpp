@@ -14,6 +14,12 @@ void evaluate_fit(const std::vector<Eigen::Vector3d>& src, const IcpTarget& targ
                   double max_dist, IcpResult& r);
 
 namespace {
+// PCL keeps the iteration count of an align() protected: this exposes it.
+template <class Base>
+struct Counted : Base {
+  int iterations() const { return this->nr_iterations_; }
+};
+
 template <class P>
 typename pcl::PointCloud<P>::Ptr to_pcl(const std::vector<Eigen::Vector3d>& pts, const std::vector<Eigen::Vector3d>* normals) {
   typename pcl::PointCloud<P>::Ptr c(new pcl::PointCloud<P>);
@@ -45,7 +51,7 @@ Eigen::Matrix4d run_stages(Reg& reg, typename pcl::PointCloud<P>::Ptr src, typen
     reg.setMaxCorrespondenceDistance(d);
     reg.align(out, T);
     T = reg.getFinalTransformation();
-    iterations += cfg.max_iterations;
+    iterations += reg.iterations();
     converged = reg.hasConverged();
   }
   return T.cast<double>();
@@ -57,19 +63,19 @@ IcpResult pcl_icp(const std::vector<Eigen::Vector3d>& source_in, const IcpTarget
   const std::vector<Eigen::Vector3d> src = subsample(source_in, cfg.max_source_points, 42);
   IcpResult res;
   if (cfg.variant == "pcl_point_to_point") {
-    pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> reg;
+    Counted<pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ>> reg;
     res.transform = run_stages<decltype(reg), pcl::PointXYZ>(reg, to_pcl<pcl::PointXYZ>(src, nullptr),
                                                             to_pcl<pcl::PointXYZ>(target.points(), nullptr), init, cfg,
                                                             res.iterations, res.converged);
   } else if (cfg.variant == "pcl_point_to_plane") {
     IcpTarget s(src);
-    pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> reg;
+    Counted<pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal>> reg;
     res.transform = run_stages<decltype(reg), pcl::PointNormal>(
         reg, to_pcl<pcl::PointNormal>(src, &s.normals(cfg.neighbours)),
         to_pcl<pcl::PointNormal>(target.points(), &target.normals(cfg.neighbours)), init, cfg, res.iterations,
         res.converged);
   } else if (cfg.variant == "pcl_gicp") {
-    pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> reg;
+    Counted<pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ>> reg;
     reg.setCorrespondenceRandomness(cfg.neighbours);
     res.transform = run_stages<decltype(reg), pcl::PointXYZ>(reg, to_pcl<pcl::PointXYZ>(src, nullptr),
                                                             to_pcl<pcl::PointXYZ>(target.points(), nullptr), init, cfg,

@@ -214,9 +214,13 @@ TEST_P(IcpVariants, RecoversKnownTransform) {
   EXPECT_LT((err.block<3, 1>(0, 3).norm()), 0.05) << GetParam();
   EXPECT_GT(r.fitness, 0.8);
   EXPECT_LT(r.rmse, 0.4);
+  // The iterations actually run (PCL's too), not the cap: an easy pair converges before it.
+  EXPECT_GT(r.iterations, 0);
+  EXPECT_LT(r.iterations, cfg.max_iterations * int(cfg.distances.size())) << GetParam();
 }
 INSTANTIATE_TEST_SUITE_P(All, IcpVariants,
-                         ::testing::Values("point_to_point", "point_to_plane", "gicp", "pcl_point_to_point"));
+                         ::testing::Values("point_to_point", "point_to_plane", "gicp", "pcl_point_to_point",
+                                           "pcl_point_to_plane", "pcl_gicp"));
 
 TEST(Icp, RobustKernelsResistOutliers) {
   std::mt19937_64 rng(5);
