@@ -253,10 +253,14 @@ TEST(Info, HumanTextReportsFeet) {
   EXPECT_NE(r.out.find("las 1.2, point format 3"), std::string::npos) << r.out;
 }
 
-TEST(Info, LazAndBadFilesExitNonZeroWithOneLine) {
+TEST(Info, BadFilesAndCorruptLazExitNonZeroWithOneLine) {
   TempDir t;
   std::vector<std::string> bad;
-  if (!real_data_dir().empty()) bad.push_back(real_file("laz/77050_627755.laz"));
+  if (!real_data_dir().empty()) {  // a LAZ cut short
+    const std::string z = slurp_file(real_file("laz/77050_627755.laz"));
+    spit_file(t.file("cut.laz"), z.substr(0, z.size() / 2));
+    bad.push_back(t.file("cut.laz"));
+  }
   PointCloud c = make_cloud(50, 3);
   write_cloud(c, t.file("good.las"));
   std::string good = slurp_file(t.file("good.las"));
@@ -276,7 +280,7 @@ TEST(Info, LazAndBadFilesExitNonZeroWithOneLine) {
     std::string e = r.err;
     while (!e.empty() && e.back() == '\n') e.pop_back();
     EXPECT_EQ(e.find('\n'), std::string::npos) << "more than one line: " << r.err;
-    if (f.find(".laz") != std::string::npos) EXPECT_NE(r.err.find("laszip"), std::string::npos);
+    if (f.find(".laz") != std::string::npos) EXPECT_NE(r.err.find("LAZ"), std::string::npos) << r.err;
   }
   // Zero points: reported as 0, exit non-zero.
   write_cloud(c.empty_like(), t.file("zero.las"));
