@@ -1,3 +1,3 @@
 # terraseg_infer: tile planner/streaming, predictor, back-projection, post-processing.
-terraseg_library(NAME infer DEPS terraseg_model terraseg_io)
+terraseg_library(NAME infer DEPS terraseg_model terraseg_io terraseg_label OpenMP::OpenMP_CXX)
 target_link_libraries(terraseg-infer PRIVATE terraseg_mesh)

@@ -86,12 +86,7 @@ void ground_components(const PointCloud& cloud, PointLabels& pl, const GroundCom
     double cs = cfg.connect_m;
     int min_points = cfg.min_points;
     if (cfg.reference_density > 0) {
-      const double dc = 5.0;
-      std::unordered_map<uint64_t, int> occupied;
-      occupied.reserve(n / 64 + 16);
-      for (const auto& p : cloud.xyz)
-        occupied.emplace(cell_key(int(std::floor(p.x() / dc)), int(std::floor(p.y() / dc)), 0), 1);
-      const double density = double(n) / (double(occupied.size()) * dc * dc);
+      const double density = occupied_cell_density(cloud, 5.0);
       if (density < cfg.reference_density) {
         const double f = density / cfg.reference_density;
         cs = cfg.connect_m / std::sqrt(f);

@@ -29,12 +29,14 @@ void PointLabels::relabel_from_probs() {
 }
 
 void PostprocessReport::add(const PostprocessReport& o) {
+  ground_hybrid += o.ground_hybrid;
   ground_small += o.ground_small;
   ground_floating += o.ground_floating;
   crf_changed += o.crf_changed;
   clean_changed += o.clean_changed;
   clean_region += o.clean_region;
   clean_skipped_no_rgb = clean_skipped_no_rgb || o.clean_skipped_no_rgb;
+  seconds_hybrid += o.seconds_hybrid;
   seconds_ground += o.seconds_ground;
   seconds_crf += o.seconds_crf;
   seconds_clean += o.seconds_clean;
@@ -122,10 +124,20 @@ uint64_t building_clean(const PointCloud& cloud, double rgb_scale, PointLabels& 
 }
 
 PostprocessReport postprocess(const PointCloud& cloud, bool use_rgb, double rgb_scale, PointLabels& pl,
-                              const PostprocessConfig& cfg) {
+                              const PostprocessConfig& cfg, const PmfRaster* whole_ground) {
   PostprocessReport rep;
   if (pl.size() != cloud.size()) throw Error("postprocess", "labels do not match the points");
-  if (cfg.ground_components.enabled) ground_components(cloud, pl, cfg.ground_components, rep);
+  bool hybrid = false;
+  if (cfg.ground_hybrid.enabled) {
+    const double t0 = thread_cpu_seconds();
+    hybrid = ground_hybrid(cloud, pl, cfg.ground_hybrid, whole_ground, &rep.ground_hybrid);
+    rep.seconds_hybrid = thread_cpu_seconds() - t0;
+  }
+  if (cfg.ground_components.enabled) {
+    GroundComponentsConfig gc = cfg.ground_components;
+    if (hybrid) gc.floating = false;
+    ground_components(cloud, pl, gc, rep);
+  }
   if (cfg.crf.enabled) {
     const double t0 = thread_cpu_seconds();
     rep.crf_changed = crf_smooth(cloud, use_rgb, rgb_scale, pl, cfg.crf);

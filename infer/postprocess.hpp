@@ -24,6 +24,7 @@
 #include "data/core/config.hpp"
 #include "data/core/point_cloud.hpp"
 #include "infer/crf.hpp"
+#include "infer/ground_hybrid.hpp"
 
 namespace terraseg {
 
@@ -112,11 +113,13 @@ struct BuildingCleanConfig {
 };
 
 struct PostprocessConfig {
+  GroundHybridConfig ground_hybrid;
   GroundComponentsConfig ground_components;
   CrfConfig crf;
   BuildingCleanConfig building_clean;
   template <class V>
   void visit(V& v) {
+    v.section("ground_hybrid", ground_hybrid, "step 0: classical ground filter combined with model G on sparse tiles");
     v.section("ground_components", ground_components, "step 1: ground connected components");
     v.section("crf", crf, "step 2: fully connected CRF smoothing of building/tree");
     v.section("building_clean", building_clean, "step 3: building cleaning by colour (needs RGB)");
@@ -125,12 +128,13 @@ struct PostprocessConfig {
 
 // What the steps did (summed over tiles by the runner).
 struct PostprocessReport {
+  uint64_t ground_hybrid = 0;                       // points whose label the classical filter changed
   uint64_t ground_small = 0, ground_floating = 0;  // points relabelled non-ground
   uint64_t crf_changed = 0;                         // points whose building/tree label changed
   uint64_t clean_changed = 0;
   uint64_t clean_region = 0;                        // points in the local CRFs
   bool clean_skipped_no_rgb = false;
-  double seconds_ground = 0, seconds_crf = 0, seconds_clean = 0;
+  double seconds_hybrid = 0, seconds_ground = 0, seconds_crf = 0, seconds_clean = 0;
   void add(const PostprocessReport& o);
 };
 
@@ -148,7 +152,8 @@ double thread_cpu_seconds();
 
 // All enabled steps in order. use_rgb: the input has real colour;
 // rgb_scale converts stored rgb to 0..255 (1 for 8-bit data, 255/65535 for 16-bit).
+// whole_ground: the whole cloud's PMF raster for step 0 (ground_hybrid.hpp), or null.
 PostprocessReport postprocess(const PointCloud& cloud, bool use_rgb, double rgb_scale, PointLabels& pl,
-                              const PostprocessConfig& cfg);
+                              const PostprocessConfig& cfg, const PmfRaster* whole_ground = nullptr);
 
 }  // namespace terraseg

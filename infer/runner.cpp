@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <exception>
 #include <filesystem>
+#include <memory>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -66,12 +67,15 @@ std::string InferReport::summary() const {
   s.precision(2);
   s << "points " << points << ", tiles " << tiles_processed << "/" << tiles << ", voxels " << voxels
     << ", unlabelled " << unlabelled << "\n";
+  s << "voxel size " << voxel_size << " m (x" << density.scale << "; " << density.bbox_density
+    << " pts/m^2 of the bounding box" << (density.measured ? ", " + std::to_string(density.density) + " of occupied cells" : "")
+    << ")\n";
   s << "time total " << seconds_total << " s (" << (seconds_total > 0 ? points / seconds_total : 0)
     << " pts/s): pass1 read+bucket " << seconds_bucket << " s, write " << seconds_write << " s\n";
   s << "cpu-seconds per step: features+voxelize " << seconds_voxelize << ", model " << seconds_model
-    << ", post-processing " << seconds_post << " (ground " << post.seconds_ground << ", crf " << post.seconds_crf
+    << ", post-processing " << seconds_post << " (hybrid " << post.seconds_hybrid << ", ground " << post.seconds_ground << ", crf " << post.seconds_crf
     << ", clean " << post.seconds_clean << ")\n";
-  s << "post: ground->non-ground small " << post.ground_small << " floating " << post.ground_floating
+  s << "post: ground hybrid changed " << post.ground_hybrid << ", ground->non-ground small " << post.ground_small << " floating " << post.ground_floating
     << ", crf changed " << post.crf_changed << ", building clean "
     << (post.clean_skipped_no_rgb ? std::string("skipped (no RGB)")
                                   : "changed " + std::to_string(post.clean_changed) + " of " +
@@ -133,6 +137,14 @@ InferReport run_inference(const std::string& input, const std::string& output, c
     }
     reader->rewind();
   }
+  rep.density = adapt_voxel_size(*reader, hdr, bmin, bmax, mxy, cfg.density, size_t(cfg.chunk_points));
+  vcfg.voxel_size *= rep.density.scale;
+  rep.voxel_size = vcfg.voxel_size;
+  // Step 0 of the post-processing on sparse files: the whole cloud's PMF raster (one streamed pass).
+  std::unique_ptr<PmfRaster> whole_ground;
+  if (wants_whole_cloud_pmf(post.ground_hybrid, hdr.point_count, bmin, bmax, mxy))
+    whole_ground = std::make_unique<PmfRaster>(
+        stream_pmf_raster(*reader, bmin, bmax, mxy, mz, post.ground_hybrid.pmf, size_t(cfg.chunk_points)));
   const Tiling tiling = make_tiling(vcfg, Eigen::Vector2d(bmin.x() * mxy, bmin.y() * mxy),
                                     Eigen::Vector2d(bmax.x() * mxy, bmax.y() * mxy));
   rep.tiles = tiling.num_tiles();
@@ -234,7 +246,7 @@ InferReport run_inference(const std::string& input, const std::string& output, c
       double ta = thread_cpu();
       std::vector<const VoxelTile*> ptrs;
       for (const auto& v : vts) ptrs.push_back(&v);
-      std::vector<TilePrediction> preds = model.predict(ptrs, cfg.tta);
+      std::vector<TilePrediction> preds = model.predict(ptrs, cfg.tta, rep.density.scale);
       s_model += thread_cpu() - ta;
       PostprocessReport prep;
       uint64_t nvox = 0;
@@ -259,7 +271,7 @@ InferReport run_inference(const std::string& input, const std::string& output, c
           pl.p_building[i] = (pb + pt) > 1e-12f ? pb / (pb + pt) : 0.5f;
           pl.label[i] = pred.labels[v];
         }
-        prep.add(postprocess(tb.cloud, any_rgb, post_rgb_scale, pl, post));
+        prep.add(postprocess(tb.cloud, any_rgb, post_rgb_scale, pl, post, whole_ground.get()));
         for (size_t i = 0; i < n; ++i) {
           if (!tb.core[i]) continue;
           const uint64_t id = tb.index[i];

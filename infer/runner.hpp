@@ -24,6 +24,7 @@
 
 #include "data/core/classes.hpp"
 #include "data/core/config.hpp"
+#include "infer/density_adapt.hpp"
 #include "infer/postprocess.hpp"
 
 namespace terraseg {
@@ -41,6 +42,7 @@ struct InferConfig {
   int tile_xy = 0;                  // 0: the checkpoint's tile core (voxels per side)
   int halo = -1;                    // -1: the checkpoint's halo (voxels)
   int min_tile_points = 1;          // tiles owning fewer points are still processed (context from halo)
+  DensityAdaptConfig density;       // voxel size that follows the measured density (infer/density_adapt.hpp)
   PostprocessConfig post;
   ClassMap classes;                 // out_* codes written (the input map part is unused here)
   template <class V>
@@ -68,6 +70,7 @@ struct InferConfig {
     v("halo", halo, "halo in voxels at inference (-1 = the checkpoint's)", config::in_range<int>(-1, 1024));
     v("min_tile_points", min_tile_points, "tiles owning fewer points than this are skipped (their points stay "
       "unlabelled = out_unlabelled)", config::in_range<int>(1, 1000000000));
+    v.section("density", density, "voxel size that follows the measured point density (sparse files)");
     v.section("post", post, "post-processing steps");
     v.section("classes", classes, "ASPRS codes written per class (out_*); input codes are not used");
   }
@@ -86,6 +89,8 @@ struct InferReport {
   bool las_patched = false;
   bool used_rgb = false;
   double xy_metres_per_unit = 1, z_metres_per_unit = 1;
+  DensityAdapt density;             // measured density and the voxel size multiplier used
+  double voxel_size = 0;            // metres, as voxelized
   std::string summary() const;  // multi-line, human readable
 };
 

@@ -332,7 +332,8 @@ torch::Tensor mean_softmax(net::SegNet& net, const net::Batch& b, const std::vec
 }
 }  // namespace
 
-std::vector<TilePrediction> Hierarchy::predict(const std::vector<const VoxelTile*>& tiles, int tta) const {
+std::vector<TilePrediction> Hierarchy::predict(const std::vector<const VoxelTile*>& tiles, int tta,
+                                               double voxel_scale) const {
   if (tta < 1 || tta > 8) throw Error("model", "test-time augmentation count must be 1 to 8, got " + std::to_string(tta));
   std::vector<TilePrediction> out(tiles.size());
   std::vector<const VoxelTile*> nonempty;
@@ -344,7 +345,13 @@ std::vector<TilePrediction> Hierarchy::predict(const std::vector<const VoxelTile
     }
   if (nonempty.empty()) return out;
   torch::NoGradGuard no_grad;
-  const auto& meta = impl_->meta;
+  CheckpointMeta scaled;
+  if (voxel_scale != 1.0) {
+    if (!(voxel_scale > 0)) throw Error("model", "voxel scale must be > 0");
+    scaled = impl_->meta;
+    scaled.voxel.voxel_size *= voxel_scale;
+  }
+  const auto& meta = voxel_scale != 1.0 ? scaled : impl_->meta;
   net::Batch b = net::make_batch(nonempty, meta);
   const int64_t N = b.feats.size(0);
   std::vector<int> ks;

@@ -47,7 +47,10 @@ class Hierarchy {
   // of the 8 symmetries of the square x/y grid (1 = as is, 2 = + mirror in x,
   // 4 = + mirror in y and both, 8 = + the four with x and y swapped; the swapped
   // ones need nx == ny and are skipped otherwise). Costs tta forward passes.
-  std::vector<TilePrediction> predict(const std::vector<const VoxelTile*>& tiles, int tta = 1) const;
+  // voxel_scale: the tiles were voxelized at the checkpoint's voxel size times this
+  // (density-adapted inference, infer/density_adapt.hpp); 1 = the checkpoint's.
+  std::vector<TilePrediction> predict(const std::vector<const VoxelTile*>& tiles, int tta = 1,
+                                      double voxel_scale = 1.0) const;
 
   const CheckpointMeta& meta() const;
   CheckpointMeta& meta();

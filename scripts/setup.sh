@@ -8,6 +8,7 @@ PKGS=(
   libgtest-dev libgmock-dev libproj-dev proj-data libassimp-dev libtinygltf-dev libdraco-dev
   libnanoflann-dev libcli11-dev libpng-dev zlib1g-dev
   clang-14 libclang-rt-14-dev
+  python3-numpy python3-scipy python3-sklearn
 )
 missing=()
 for p in "${PKGS[@]}"; do

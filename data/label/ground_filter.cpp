@@ -166,40 +166,54 @@ void morph(std::vector<double>& g, int nx, int ny, int half, bool erode) {
 }
 }  // namespace
 
-std::vector<uint8_t> pmf_ground(const std::vector<Eigen::Vector3f>& pts, const PmfConfig& cfg) {
-  std::vector<uint8_t> out(pts.size(), 1);
-  if (pts.empty()) return out;
-  const double c = cfg.cell_size;
-  double xmin, xmax, ymin, ymax;
-  xy_bounds(pts, xmin, xmax, ymin, ymax);
-  const long long nxl = static_cast<long long>(std::floor((xmax - xmin) / c)) + 1;
-  const long long nyl = static_cast<long long>(std::floor((ymax - ymin) / c)) + 1;
+PmfRaster::PmfRaster(double x0, double y0, double c, double x1, double y1) : xmin(x0), ymin(y0), cell(c) {
+  const long long nxl = static_cast<long long>(std::floor((x1 - x0) / c)) + 1;
+  const long long nyl = static_cast<long long>(std::floor((y1 - y0) / c)) + 1;
   if (nxl * nyl > 400000000LL)
     throw Error("morphological filter", "raster of " + std::to_string(nxl) + " x " + std::to_string(nyl) +
                                             " cells is too large; raise cell_size");
-  const int nx = int(nxl), ny = int(nyl);
-  std::vector<size_t> cell(pts.size());
+  nx = int(nxl), ny = int(nyl);
+  z.assign(size_t(nx) * ny, std::numeric_limits<double>::infinity());
+}
+
+size_t PmfRaster::cell_of(double x, double y) const {
+  const int i = std::clamp(int((x - xmin) / cell), 0, nx - 1), j = std::clamp(int((y - ymin) / cell), 0, ny - 1);
+  return size_t(j) * nx + i;
+}
+
+void PmfRaster::add(double x, double y, double zz) {
+  double& v = z[cell_of(x, y)];
+  v = std::min(v, zz);
+}
+
+void PmfRaster::to_thresholds(const PmfConfig& cfg) {
   const double kNone = std::numeric_limits<double>::infinity();
-  std::vector<double> surf(size_t(nx) * ny, kNone);
-  for (size_t k = 0; k < pts.size(); ++k) {
-    int i = std::clamp(int((pts[k].x() - xmin) / c), 0, nx - 1), j = std::clamp(int((pts[k].y() - ymin) / c), 0, ny - 1);
-    cell[k] = size_t(j) * nx + i;
-    surf[cell[k]] = std::min(surf[cell[k]], double(pts[k].z()));
-  }
-  fill_empty_from_nearest(surf, nx, ny, kNone);  // empty cells: nearest filled cell
+  fill_empty_from_nearest(z, nx, ny, kNone);  // empty cells: nearest filled cell
+  std::vector<double> surf = z;
+  std::fill(z.begin(), z.end(), kNone);
   double prev_w = 0;
   for (int k = 0;; ++k) {
-    double w = cfg.exponential ? c * (2.0 * std::pow(cfg.base, k) + 1.0) : c * (2.0 * (k + 1) * cfg.base + 1.0);
+    double w = cfg.exponential ? cell * (2.0 * std::pow(cfg.base, k) + 1.0) : cell * (2.0 * (k + 1) * cfg.base + 1.0);
     if (w > cfg.max_window_size) break;
     double dh = k == 0 ? cfg.initial_distance
                        : std::min(cfg.slope * (w - prev_w) + cfg.initial_distance, cfg.max_distance);
-    int half = int(std::lround((w / c - 1.0) / 2.0));
+    int half = int(std::lround((w / cell - 1.0) / 2.0));
     morph(surf, nx, ny, half, true);
     morph(surf, nx, ny, half, false);
-    for (size_t p = 0; p < pts.size(); ++p)
-      if (out[p] && double(pts[p].z()) - surf[cell[p]] > dh) out[p] = 0;
+    for (size_t c = 0; c < z.size(); ++c) z[c] = std::min(z[c], surf[c] + dh);
     prev_w = w;
   }
+}
+
+std::vector<uint8_t> pmf_ground(const std::vector<Eigen::Vector3f>& pts, const PmfConfig& cfg) {
+  std::vector<uint8_t> out(pts.size(), 1);
+  if (pts.empty()) return out;
+  double xmin, xmax, ymin, ymax;
+  xy_bounds(pts, xmin, xmax, ymin, ymax);
+  PmfRaster r(xmin, ymin, cfg.cell_size, xmax, ymax);
+  for (const auto& p : pts) r.add(p.x(), p.y(), p.z());
+  r.to_thresholds(cfg);
+  for (size_t k = 0; k < pts.size(); ++k) out[k] = r.ground(pts[k].x(), pts[k].y(), pts[k].z());
   return out;
 }
 

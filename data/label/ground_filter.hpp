@@ -111,6 +111,22 @@ struct GroundFilterConfig {
 // 1 = ground, 0 = not, for each point (metric coordinates).
 std::vector<uint8_t> csf_ground(const std::vector<Eigen::Vector3f>& pts, const CsfConfig& cfg);
 std::vector<uint8_t> pmf_ground(const std::vector<Eigen::Vector3f>& pts, const PmfConfig& cfg);
+
+// The PMF as a raster, for clouds streamed in chunks: add() every point
+// (metres), then to_thresholds(): z then holds, per cell, the highest ground
+// height min_k(opened surface_k + dh_k), and a point is ground when its z is at
+// or below its cell's (the same decision as pmf_ground, which uses it).
+struct PmfRaster {
+  double xmin = 0, ymin = 0, cell = 1;
+  int nx = 0, ny = 0;
+  std::vector<double> z;  // lowest z per cell, then the ground threshold per cell
+  PmfRaster() = default;
+  PmfRaster(double xmin, double ymin, double cell, double xmax, double ymax);  // Error when too large
+  size_t cell_of(double x, double y) const;  // clamped to the raster
+  void add(double x, double y, double z);
+  void to_thresholds(const PmfConfig& cfg);
+  bool ground(double x, double y, double zz) const { return zz <= z[cell_of(x, y)]; }
+};
 std::vector<uint8_t> ground_filter(const std::vector<Eigen::Vector3f>& pts, const GroundFilterConfig& cfg);
 
 // ISPRS filter-test errors (Sithole & Vosselman 2004): type I = ground points

@@ -1,0 +1,63 @@
+// Voxel size that follows the measured point density, so that the cost of
+// the networks follows the points rather than the area.
+//
+// The 2D U-Net of the checkpoint costs the same per tile whatever the number
+// of points in it. At 0.3 pts/m^2 a 0.5 m grid is ~93% empty columns and a
+// 1 km^2 file is ~750 tiles of model time. Below `reference_density`, the
+// runner voxelizes at the checkpoint's voxel size times a scale s (and so its
+// tiles cover s^2 times the area in the same number of voxels):
+//   s = sqrt(reference_density / density), floored to steps of `step`,
+//   clamped to [1, max_scale]; s < 1 + step keeps the checkpoint's grid.
+// The density is the points per m^2 of occupied `cell` x `cell` m cells
+// (one extra streamed pass), measured only when the header's points per m^2
+// of the bounding box is below reference_density (denser files cost nothing
+// and are unchanged: the occupied density is never below the bounding-box one).
+#pragma once
+#include <Eigen/Core>
+
+#include "data/core/config.hpp"
+
+namespace terraseg {
+
+class PointReader;
+struct CloudHeader;
+
+struct DensityAdaptConfig {
+  bool enabled = false;  // off: the shipped checkpoint loses accuracy at other voxel sizes (RESULTS.md)
+  double reference_density = 2.0;  // pts/m^2 at or above which the checkpoint's voxel size is used
+  double max_scale = 4.0;
+  double step = 0.5;
+  double cell = 10.0;               // metres
+  double scale = 0;                 // > 0: this scale, no measurement
+  template <class V>
+  void visit(V& v) {
+    v("enabled", enabled, "voxelize sparse files at a coarser voxel size (cost follows points, not area)");
+    v("reference_density", reference_density,
+      "pts/m^2 (of occupied cells) at or above which the checkpoint's voxel size is used; below it the voxel "
+      "size grows by sqrt(reference_density / density)",
+      config::positive<double>());
+    v("max_scale", max_scale, "largest voxel size multiplier", config::in_range<double>(1.0, 16.0));
+    v("step", step, "the multiplier is floored to multiples of this", config::in_range<double>(0.05, 4.0));
+    v("cell", cell, "metres: occupancy cells of the density measurement", config::in_range<double>(0.5, 1000.0));
+    v("scale", scale, "fixed voxel size multiplier (0 = from the measured density; 1 = never adapt)",
+      config::in_range<double>(0.0, 16.0));
+  }
+};
+
+struct DensityAdapt {
+  double density = 0;      // pts/m^2 of occupied cells (0 when not measured)
+  double bbox_density = 0; // pts/m^2 of the bounding box
+  double scale = 1;        // voxel size multiplier
+  bool measured = false;
+};
+
+// The scale for a density (pure; see the header comment).
+double voxel_scale_for(double density, const DensityAdaptConfig& cfg);
+
+// Decides the scale of one input; may stream it once (then rewinds it).
+// bmin/bmax: the input's bounds in its own units; mxy: metres per horizontal unit.
+DensityAdapt adapt_voxel_size(PointReader& reader, const CloudHeader& hdr, const Eigen::Vector3d& bmin,
+                              const Eigen::Vector3d& bmax, double mxy, const DensityAdaptConfig& cfg,
+                              size_t chunk_points);
+
+}  // namespace terraseg
