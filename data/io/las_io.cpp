@@ -15,6 +15,8 @@
 #include "data/core/atomic_file.hpp"
 #include "data/core/error.hpp"
 #include "data/core/log.hpp"
+#include "data/io/laz_reader.hpp"
+#include "data/io/laz_writer.hpp"
 
 namespace terraseg::las {
 namespace {
@@ -46,9 +48,6 @@ std::string lower(std::string s) {
 }
 
 constexpr int kExtraTypeSize[11] = {0, 1, 1, 2, 2, 4, 4, 8, 8, 4, 8};
-const char* kLazHelp =
-    "LAZ-compressed point data is not supported; decompress it first, e.g. "
-    "`laszip -i FILE.laz -o FILE.las` or `pdal translate FILE.laz FILE.las`";
 
 double read_typed(const uint8_t* p, int type) {
   switch (type) {
@@ -444,7 +443,8 @@ class LasReader final : public PointReader {
   }
   void rewind() override {
     next_ = 0;
-    seek(data_offset_);
+    if (laz_) laz_->rewind();
+    else seek(data_offset_);
   }
   uint64_t count() const { return count_; }
   // Allocates every column of `c` at n points (prototype metadata).
@@ -464,6 +464,7 @@ class LasReader final : public PointReader {
     if (lay_.gps >= 0) c.gps_time.resize(n); else c.gps_time.clear();
     if (lay_.rgb >= 0) c.rgb.resize(n); else c.rgb.clear();
     if (lay_.nir >= 0) c.nir.resize(n); else c.nir.clear();
+    c.las_grid.resize(n);
     c.extra.resize(hdr_.prototype.extra.size());
     for (size_t k = 0; k < c.extra.size(); ++k) {
       const ExtraDim& p = hdr_.prototype.extra[k];
@@ -478,7 +479,9 @@ class LasReader final : public PointReader {
   // Reads the next n records into c at [at, at+n).
   void decode_into(PointCloud& c, size_t at, size_t n) {
     buf_.resize(n * rec_len_);
-    size_t got = std::fread(buf_.data(), 1, buf_.size(), f_);
+    size_t got = buf_.size();
+    if (laz_) laz_->read(buf_.data(), n);
+    else got = std::fread(buf_.data(), 1, buf_.size(), f_);
     if (got != buf_.size())
       throw Error(path_, "file is truncated: point " + std::to_string(next_ + got / rec_len_) + " of " +
                              std::to_string(count_) + " is missing");
@@ -487,9 +490,10 @@ class LasReader final : public PointReader {
                  sz = hdr_.prototype.las.scale.z();
     for (size_t i = 0; i < n; ++i, p += rec_len_) {
       const size_t j = at + i;
-      c.xyz[j] = Eigen::Vector3f(static_cast<float>((int64_t(ld<int32_t>(p)) - o_[0]) * sx),
-                                 static_cast<float>((int64_t(ld<int32_t>(p + 4)) - o_[1]) * sy),
-                                 static_cast<float>((int64_t(ld<int32_t>(p + 8)) - o_[2]) * sz));
+      c.las_grid[j] = {ld<int32_t>(p), ld<int32_t>(p + 4), ld<int32_t>(p + 8)};
+      c.xyz[j] = Eigen::Vector3f(static_cast<float>((int64_t(c.las_grid[j][0]) - o_[0]) * sx),
+                                 static_cast<float>((int64_t(c.las_grid[j][1]) - o_[1]) * sy),
+                                 static_cast<float>((int64_t(c.las_grid[j][2]) - o_[2]) * sz));
       c.intensity[j] = ld<uint16_t>(p + 12);
       const uint8_t b14 = p[14], b15 = p[15];
       if (lay_.legacy) {
@@ -559,6 +563,7 @@ class LasReader final : public PointReader {
     L.creation_year = ld<uint16_t>(h + 92);
     const uint16_t header_size = ld<uint16_t>(h + 94);
     data_offset_ = ld<uint32_t>(h + 96);
+    first_record_ = data_offset_;
     const uint32_t nvlr = ld<uint32_t>(h + 100);
     const uint8_t raw_fmt = h[104];
     rec_len_ = ld<uint16_t>(h + 105);
@@ -597,6 +602,7 @@ class LasReader final : public PointReader {
 
     // VLRs.
     bool laszip = false;
+    std::vector<uint8_t> laszip_vlr;
     std::vector<uint8_t> extra_vlr;
     bool have_extra = false;
     uint64_t pos = header_size;
@@ -616,8 +622,9 @@ class LasReader final : public PointReader {
       v.data.resize(len);
       if (len) read_at(pos + 54, v.data.data(), len, "VLR");
       pos += 54 + len;
-      if (v.user_id == "laszip encoded") {
+      if (v.user_id == laz::kLaszipUserId) {
         laszip = true;
+        laszip_vlr = v.data;
         continue;
       }
       if (v.user_id == "LASF_Spec" && v.record_id == 4) {
@@ -627,8 +634,9 @@ class LasReader final : public PointReader {
       }
       L.vlrs.push_back(std::move(v));
     }
-    if ((raw_fmt & 0xC0) || laszip) throw Error(path_, kLazHelp);
-    const int fmt = raw_fmt;
+    if ((raw_fmt & 0xC0) && !laszip)
+      throw Error(path_, "LAZ: compressed point format " + std::to_string(raw_fmt & 0x3F) + " without a laszip VLR");
+    const int fmt = raw_fmt & 0x3F;
     if (fmt == 4 || fmt == 5 || fmt == 9 || fmt == 10)
       throw Error(path_, "unsupported point format " + std::to_string(fmt) +
                              " (waveform formats are not supported; supported: 0-3, 6-8)");
@@ -671,7 +679,11 @@ class LasReader final : public PointReader {
         L.vlrs.push_back(std::move(v));
       }
     }
-    if (count > (data_end - data_offset_) / rec_len_)
+    if (laszip) {
+      const laz::LaszipVlr v = laz::parse_laszip_vlr(laszip_vlr, fmt, static_cast<int>(rec_len_), path_);
+      laz_ = std::make_unique<laz::LazRecordReader>(f_, path_, fsize_, data_offset_, count, v);
+      first_record_ = laz_->first_record_offset();
+    } else if (count > (data_end - data_offset_) / rec_len_)
       throw Error(path_, "header says " + std::to_string(count) + " points of " + std::to_string(rec_len_) +
                              " bytes, but the file holds only " + std::to_string(data_end - data_offset_) +
                              " bytes of point data (truncated file or wrong point count)");
@@ -690,7 +702,7 @@ class LasReader final : public PointReader {
     int64_t first[3] = {0, 0, 0};
     if (count_ > 0) {
       uint8_t p[12];
-      read_at(data_offset_, p, 12, "first point");
+      read_at(first_record_, p, 12, "first point");
       for (int a = 0; a < 3; ++a) first[a] = ld<int32_t>(p + 4 * a);
     }
     for (int a = 0; a < 3; ++a) {
@@ -708,7 +720,7 @@ class LasReader final : public PointReader {
       hdr_.prototype.origin[a] = L.offset[a] + L.scale[a] * static_cast<double>(o_[a]);
     }
 
-    hdr_.format = FileFormat::las;
+    hdr_.format = laz_ ? FileFormat::laz : FileFormat::las;
     hdr_.point_count = count_;
     hdr_.version = std::to_string(L.version_major) + "." + std::to_string(L.version_minor);
     hdr_.point_format = fmt;
@@ -722,11 +734,13 @@ class LasReader final : public PointReader {
     hdr_.has_intensity = true;
     hdr_.has_gps_time = lay_.gps >= 0;
     for (const auto& e : hdr_.prototype.extra) hdr_.extra_names.push_back(e.name);
-    seek(data_offset_);
+    if (!laz_) seek(data_offset_);
   }
 
   std::string path_;
   std::FILE* f_ = nullptr;
+  std::unique_ptr<laz::LazRecordReader> laz_;  // LAZ: records decoded chunk by chunk
+  uint64_t first_record_ = 0;
   uint64_t fsize_ = 0, data_offset_ = 0, count_ = 0, next_ = 0;
   size_t rec_len_ = 0;
   Layout lay_;
@@ -793,7 +807,9 @@ class LasWriter final : public PointWriter {
       throw Error(path, "cannot write point format " + std::to_string(fmt) + " (supported: 0-3, 6-8)");
     lay_ = layout_of(fmt);
     minor_ = L.valid ? L.version_minor : opt.las_version_minor;
-    if (minor_ < 2) minor_ = 2;
+    // LAS 1.0/1.1 headers are kept for formats 0-1 read from such files (same 227-byte layout);
+    // formats 2-3 need 1.2.
+    if (minor_ < 2 && !(L.valid && fmt <= 1)) minor_ = 2;
     if (minor_ > 4) minor_ = 4;
     if (fmt >= 6) minor_ = 4;
     if (L.valid) {
@@ -870,6 +886,16 @@ class LasWriter final : public PointWriter {
       v.extended = as_evlr;
       (as_evlr ? evlrs_ : vlrs_).push_back(std::move(v));
     }
+    const std::string lp = lower(path);
+    if (lp.size() >= 4 && lp.compare(lp.size() - 4, 4, ".laz") == 0) {  // LAZ: records go to the chunk encoder
+      laz_ = std::make_unique<laz::LazRecordWriter>(fmt, rec_len_, opt.laz_chunk_size);
+      LasVlr z;
+      z.user_id = laz::kLaszipUserId;
+      z.record_id = laz::kLaszipRecordId;
+      z.description = "terraseg LAZ";
+      z.data = laz::serialize_laszip_vlr(laz_->vlr());
+      vlrs_.push_back(std::move(z));
+    }
     header_size_ = minor_ >= 4 ? 375 : minor_ == 3 ? 235 : 227;
     uint64_t off = header_size_;
     for (const auto& v : vlrs_) off += 54 + v.data.size();
@@ -916,14 +942,18 @@ class LasWriter final : public PointWriter {
     for (size_t k = 0; k < extras_.size(); ++k) ex[k] = c.find_extra(extras_[k].name);
     double base[3];
     for (int a = 0; a < 3; ++a) base[a] = (c.origin[a] - offset_[a]) / scale_[a];
+    // The stored integers of points read from LAS on this same grid are written back as they were.
+    const bool same_grid = c.las.valid && !c.las_grid.empty() && c.las.scale == scale_ && c.las.offset == offset_;
+    std::array<int32_t, 3> g;
     const size_t block = 1 << 16;  // encode in blocks: memory stays small for any chunk size
     for (size_t b0 = 0; b0 < n; b0 += block) {
       const size_t b1 = std::min(n, b0 + block);
       buf_.assign((b1 - b0) * rec_len_, 0);
       uint8_t* p = buf_.data();
       for (size_t i = b0; i < b1; ++i, p += rec_len_) {
+        const bool stored = same_grid && c.las_grid_of(i, g);
         for (int a = 0; a < 3; ++a) {
-          double v = std::round(base[a] + static_cast<double>(c.xyz[i][a]) / scale_[a]);
+          double v = stored ? g[a] : std::round(base[a] + static_cast<double>(c.xyz[i][a]) / scale_[a]);
           if (!(v >= -2147483648.0 && v <= 2147483647.0))
             throw Error(path_, "point " + std::to_string(count_ + i) +
                                    " does not fit the LAS scale/offset (coordinate out of the 32-bit range)");
@@ -972,7 +1002,8 @@ class LasWriter final : public PointWriter {
           eo += kExtraTypeSize[e.type];
         }
       }
-      put(buf_.data(), buf_.size());
+      if (laz_) laz_->write(buf_.data(), b1 - b0, sink());
+      else put(buf_.data(), buf_.size());
     }
     count_ += n;
   }
@@ -982,6 +1013,14 @@ class LasWriter final : public PointWriter {
     if (!inited_) init(pending_);
     if (!f_) throw Error(path_, "writer already failed");
     uint64_t pos = data_offset_ + count_ * rec_len_;
+    if (laz_) {
+      uint8_t table[8];
+      st(table, data_offset_ + laz_->finish(sink()));
+      pos = data_offset_ + laz_->bytes();
+      if (fseeko(f_, data_offset_, SEEK_SET) != 0) fail("cannot seek");
+      put(table, 8);
+      if (fseeko(f_, 0, SEEK_END) != 0) fail("cannot seek");
+    }
     evlr_start_ = evlrs_.empty() ? 0 : pos;
     for (const auto& v : evlrs_) {
       uint8_t eh[60] = {0};
@@ -1011,6 +1050,9 @@ class LasWriter final : public PointWriter {
   void put(const void* d, size_t n) {
     if (std::fwrite(d, 1, n, f_) != n) fail("write failed");
   }
+  laz::LazRecordWriter::Sink sink() {
+    return [this](const uint8_t* d, size_t n) { put(d, n); };
+  }
   std::vector<uint8_t> build_header() const {
     std::vector<uint8_t> h(header_size_, 0);
     uint8_t* p = h.data();
@@ -1027,7 +1069,7 @@ class LasWriter final : public PointWriter {
     st(p + 94, header_size_);
     st(p + 96, data_offset_);
     st(p + 100, static_cast<uint32_t>(vlrs_.size()));
-    p[104] = static_cast<uint8_t>(lay_.fmt);
+    p[104] = static_cast<uint8_t>(lay_.fmt | (laz_ ? 0x80 : 0));
     st(p + 105, static_cast<uint16_t>(rec_len_));
     bool legacy_ok = count_ <= 0xFFFFFFFFull && lay_.fmt < 6;
     st(p + 107, legacy_ok ? static_cast<uint32_t>(count_) : uint32_t(0));
@@ -1078,6 +1120,7 @@ class LasWriter final : public PointWriter {
   int32_t imax_[3] = {std::numeric_limits<int32_t>::min(), std::numeric_limits<int32_t>::min(),
                       std::numeric_limits<int32_t>::min()};
   std::vector<uint8_t> buf_;
+  std::unique_ptr<laz::LazRecordWriter> laz_;  // .laz output
   bool closed_ = false;
 };
 

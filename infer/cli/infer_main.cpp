@@ -15,13 +15,13 @@ using namespace terraseg;
 int main(int argc, char** argv) {
   terraseg::enable_mesh_inputs();  // mesh inputs are sampled to points
   return cli::run("terraseg-infer", [&]() -> int {
-    CLI::App app{"Segment an aerial point cloud (LAS/PLY) into ground (2), building (6), tree (5); "
+    CLI::App app{"Segment an aerial point cloud (LAS/LAZ/PLY) into ground (2), building (6), tree (5); "
                  "1 = not labelled. Every input field is kept; only the classification changes."};
     app.name("terraseg-infer");
     std::string input, output, checkpoint;
     bool report_json = false;
-    app.add_option("--input,-i", input, "input point cloud (.las or .ply)");
-    app.add_option("--output,-o", output, "output point cloud (.las or .ply)");
+    app.add_option("--input,-i", input, "input point cloud (.las, .laz or .ply)");
+    app.add_option("--output,-o", output, "output point cloud (.las, .laz or .ply)");
     app.add_option("--checkpoint,-c", checkpoint,
                    "checkpoint folder (default: $TERRASEG_MODELS/default or <bin>/../../models/default)");
     bool probs = false;
