@@ -18,8 +18,50 @@ tile_xy: 0
 halo: -1
 # tiles owning fewer points than this are skipped (their points stay unlabelled = out_unlabelled)
 min_tile_points: 1
+# voxel size that follows the measured point density (sparse files)
+density:
+  # voxelize sparse files at a coarser voxel size (cost follows points, not area)
+  enabled: false
+  # pts/m^2 (of occupied cells) at or above which the checkpoint's voxel size is used; below it the voxel size grows by sqrt(reference_density / density)
+  reference_density: 2
+  # largest voxel size multiplier
+  max_scale: 4
+  # the multiplier is floored to multiples of this
+  step: 0.5
+  # metres: occupancy cells of the density measurement
+  cell: 10
+  # fixed voxel size multiplier (0 = from the measured density; 1 = never adapt)
+  scale: 0
 # post-processing steps
 post:
+  # step 0: classical ground filter combined with model G on sparse tiles
+  ground_hybrid:
+    # on sparse tiles, combine model G's ground with the classical PMF ground filter
+    enabled: false
+    # pts/m^2 (all points per m^2 of occupied 5 m cells of the tile): only tiles below this use the filter
+    max_density: 5
+    # points G calls ground with P(ground) >= this stay ground whatever the filter says
+    p_keep: 0.95
+    # points the filter calls ground stay non-ground when P(ground) < this
+    p_reject: 0
+    # largest PMF raster (cells of pmf.cell_size) built over the whole cloud (8 bytes per cell); larger sparse files run the filter per tile
+    whole_cloud_max_cells: 25000000
+    # the progressive morphological filter (metres)
+    pmf:
+      # raster cell in metres
+      cell_size: 1
+      # largest opening window in metres
+      max_window_size: 20
+      # terrain slope (height per metre) used to grow the height threshold
+      slope: 0.5
+      # height threshold of the first window (metres)
+      initial_distance: 0.5
+      # largest height threshold (metres)
+      max_distance: 3
+      # window growth base
+      base: 2
+      # windows grow exponentially (else linearly)
+      exponential: true
   # step 1: ground connected components
   ground_components:
     # relabel small or floating ground components as non-ground
