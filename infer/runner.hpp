@@ -35,6 +35,7 @@
 #include "data/core/config.hpp"
 #include "data/tiles/voxel.hpp"
 #include "infer/catalog.hpp"
+#include "infer/density_adapt.hpp"
 #include "infer/postprocess.hpp"
 
 namespace terraseg {
@@ -52,6 +53,7 @@ struct InferConfig {
   int tile_xy = 0;                  // 0: the checkpoint's tile core (voxels per side)
   int halo = -1;                    // -1: the checkpoint's halo (voxels)
   int min_tile_points = 1;          // tiles owning fewer points are still processed (context from halo)
+  DensityAdaptConfig density;       // voxel size that follows the measured density (infer/density_adapt.hpp)
   PostprocessConfig post;
   ClassMap classes;                 // out_* codes written (the input map part is unused here)
   template <class V>
@@ -80,6 +82,7 @@ struct InferConfig {
     v("halo", halo, "halo in voxels at inference (-1 = the checkpoint's)", config::in_range<int>(-1, 1024));
     v("min_tile_points", min_tile_points, "tiles owning fewer points than this are skipped (their points stay "
       "unlabelled = out_unlabelled)", config::in_range<int>(1, 1000000000));
+    v.section("density", density, "voxel size that follows the measured point density (sparse files; not for catalogs)");
     v.section("post", post, "post-processing steps");
     v.section("classes", classes, "ASPRS codes written per class (out_*); input codes are not used");
   }
@@ -101,6 +104,7 @@ struct InferReport {
   bool las_patched = false;
   bool used_rgb = false;
   double xy_metres_per_unit = 1, z_metres_per_unit = 1;
+  DensityAdapt density;             // measured density and the voxel size multiplier used
   std::string summary() const;  // multi-line, human readable
 };
 
