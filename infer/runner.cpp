@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <exception>
 #include <filesystem>
+#include <memory>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -54,9 +55,11 @@ std::string InferReport::summary() const {
   s << "time total " << seconds_total << " s (" << (seconds_total > 0 ? points / seconds_total : 0)
     << " pts/s): pass1 read+bucket " << seconds_bucket << " s, write " << seconds_write << " s\n";
   s << "cpu-seconds per step: features+voxelize " << seconds_voxelize << ", model " << seconds_model
-    << ", post-processing " << seconds_post << " (ground " << post.seconds_ground << ", crf " << post.seconds_crf
+    << ", post-processing " << seconds_post << " (hybrid " << post.seconds_hybrid << ", ground " << post.seconds_ground << ", crf " << post.seconds_crf
     << ", clean " << post.seconds_clean << ")\n";
-  s << "post: ground->non-ground small " << post.ground_small << " floating " << post.ground_floating
+  s << "voxel size x" << density.scale << " (" << density.bbox_density << " pts/m^2 of the bounding box"
+    << (density.measured ? ", " + std::to_string(density.density) + " of occupied cells" : std::string()) << ")\n";
+  s << "post: ground hybrid changed " << post.ground_hybrid << ", ground->non-ground small " << post.ground_small << " floating " << post.ground_floating
     << ", crf changed " << post.crf_changed << ", building clean "
     << (post.clean_skipped_no_rgb ? std::string("skipped (no RGB)")
                                   : "changed " + std::to_string(post.clean_changed) + " of " +
@@ -100,6 +103,8 @@ struct RunPlan {
   TileWindow window;  // the tiles bucketed: all of them, or a catalog file's
   double z_ref = 0, mxy = 1, mz = 1;
   const CoordinateGrid* grid = nullptr;  // catalog members: the shared LAS grid
+  double voxel_scale = 1;                // density-adapted voxel size (single files only)
+  std::shared_ptr<const PmfRaster> whole_ground;  // post step 0's whole-cloud PMF (sparse single files)
 };
 
 // Colour found in pass 1: used at all, and its scale (8- or 16-bit data).
@@ -155,6 +160,14 @@ RunPlan plan_run(const std::string& input, PointReader& reader, const Hierarchy&
   Eigen::Vector3d bmin, bmax;
   file_bounds(reader, cfg.chunk_points, bmin, bmax);
   const Eigen::Vector2d fmin(bmin.x() * plan.mxy, bmin.y() * plan.mxy), fmax(bmax.x() * plan.mxy, bmax.y() * plan.mxy);
+  if (!scope) {  // single files: density-adapted voxel size, whole-cloud PMF for post step 0
+    rep.density = adapt_voxel_size(reader, hdr, bmin, bmax, plan.mxy, cfg.density, size_t(cfg.chunk_points));
+    plan.voxel_scale = rep.density.scale;
+    plan.vcfg.voxel_size *= plan.voxel_scale;
+    if (wants_whole_cloud_pmf(plan.post.ground_hybrid, hdr.point_count, bmin, bmax, plan.mxy))
+      plan.whole_ground = std::make_shared<const PmfRaster>(stream_pmf_raster(
+          reader, bmin, bmax, plan.mxy, plan.mz, plan.post.ground_hybrid.pmf, size_t(cfg.chunk_points)));
+  }
   if (scope) {
     plan.tiling = make_tiling(plan.vcfg, scope->min_m.head<2>(), scope->max_m.head<2>());
     plan.z_ref = std::floor(scope->min_m.z());
@@ -334,13 +347,13 @@ GroupStats segment_group(TileBucketer& buckets, const std::vector<std::array<int
   double ta = thread_cpu();
   std::vector<const VoxelTile*> ptrs;
   for (const auto& v : vts) ptrs.push_back(&v);
-  const std::vector<TilePrediction> preds = model.predict(ptrs, cfg.tta);
+  const std::vector<TilePrediction> preds = model.predict(ptrs, cfg.tta, plan.voxel_scale);
   st.s_model += thread_cpu() - ta;
   for (size_t k = 0; k < tbs.size(); ++k) {
     ta = thread_cpu();
     st.voxels += vts[k].num_voxels();
     PointLabels pl = back_project(tbs[k], preds[k], pvs[k]);
-    st.post.add(postprocess(tbs[k].cloud, col.any, col.post, pl, plan.post));
+    st.post.add(postprocess(tbs[k].cloud, col.any, col.post, pl, plan.post, plan.whole_ground.get()));
     store_owned(tbs[k], pl, cfg.probabilities, store);
     st.s_post += thread_cpu() - ta;
     buckets.remove(tbs[k].ix, tbs[k].iy);

@@ -32,7 +32,7 @@ ALLOWED = {
     "data/cli": IO,
     "model": VOXEL,
     "train": GEOM + ["data/label/", "data/tiles/", "model/"],
-    "infer": IO + VOXEL + ["model/"],
+    "infer": IO + VOXEL + ["model/", "data/label/ground_filter.hpp"],  # ground hybrid
     "fusion": GEOM + ["data/label/", "data/mesh/"],
 }
 # layer -> third-party header prefixes it may include

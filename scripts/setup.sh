@@ -9,6 +9,7 @@ PKGS=(
   libnanoflann-dev libcli11-dev libpng-dev zlib1g-dev nlohmann-json3-dev libgloo-dev
   slurm-wlm munge
   clang-14 libclang-rt-14-dev
+  python3-numpy python3-scipy python3-sklearn
 )
 missing=()
 for p in "${PKGS[@]}"; do

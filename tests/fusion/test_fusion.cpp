@@ -214,9 +214,13 @@ TEST_P(IcpVariants, RecoversKnownTransform) {
   EXPECT_LT((err.block<3, 1>(0, 3).norm()), 0.05) << GetParam();
   EXPECT_GT(r.fitness, 0.8);
   EXPECT_LT(r.rmse, 0.4);
+  // The iterations actually run (PCL's too), not the cap: an easy pair converges before it.
+  EXPECT_GT(r.iterations, 0);
+  EXPECT_LT(r.iterations, cfg.max_iterations * int(cfg.distances.size())) << GetParam();
 }
 INSTANTIATE_TEST_SUITE_P(All, IcpVariants,
-                         ::testing::Values("point_to_point", "point_to_plane", "gicp", "pcl_point_to_point"));
+                         ::testing::Values("point_to_point", "point_to_plane", "gicp", "pcl_point_to_point",
+                                           "pcl_point_to_plane", "pcl_gicp"));
 
 TEST(Icp, RobustKernelsResistOutliers) {
   std::mt19937_64 rng(5);
@@ -368,6 +372,8 @@ TEST(Quality, VerdictFromThresholds) {
   q.seam_p95 = 0.08;
   q.field_max_abs_dz = 0.5;
   q.xy_constraint = 0.3;
+  q.has_field = true;
+  q.field_support = 3.0;
   q.has_ambiguity = true;
   q.ambiguity = 0.5;
   judge(q, cfg);
@@ -378,6 +384,11 @@ TEST(Quality, VerdictFromThresholds) {
   EXPECT_EQ(q.verdict, "suspect");
   ASSERT_EQ(q.reasons.size(), 1u);
   EXPECT_NE(q.reasons[0].find("xy_constraint"), std::string::npos);
+  q.xy_constraint = 0.3;
+  q.field_support = 0.4;  // fewer observations than control points
+  judge(q, cfg);
+  EXPECT_EQ(q.verdict, "suspect");
+  q.field_support = 3.0;
   q.overlap_ratio = 0.1;
   judge(q, cfg);
   EXPECT_EQ(q.verdict, "failed");
