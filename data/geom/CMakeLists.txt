@@ -1,5 +1,5 @@
 # terraseg_raster: square-window min/max and opening of 2D rasters (no dependency),
-# shared by the ground filters, the voxelizer's DTM and the floating-ground step.
+# used by the voxelizer's DTM (the PMF filter and the floating-ground step: still their own copies).
 terraseg_library(NAME raster SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/raster.cpp DEPS)
 terraseg_library(NAME geom SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/neighbors.cpp ${CMAKE_CURRENT_SOURCE_DIR}/features.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/outliers.cpp ${CMAKE_CURRENT_SOURCE_DIR}/crop.cpp
