@@ -8,6 +8,24 @@ fuse:
     uav_offset: [0, 0, 0]
     # [dx, dy, dz] metres added to city coordinates
     city_offset: [0, 0, 0]
+  # global search before step 1 (surface-height grid correlation over yaw and x/y shift)
+  global:
+    # run the global search (surface-height grid correlation over yaw and x/y shift) before ICP
+    enabled: true
+    # metres searched each way in x and y
+    max_offset_xy: 30
+    # metres: the largest vertical offset a pose may need
+    max_offset_z: 10
+    # degrees of yaw searched each way
+    max_yaw_deg: 15
+    # yaw step of the coarse search in degrees (the refinement uses a third of it)
+    yaw_step_deg: 1.5
+    # coarse grid cell in metres (0 = auto: max(3, 2.5 x city point spacing)); the refinement uses half
+    cell: 0
+    # metres: height residuals are truncated at this in the score
+    tau: 1.5
+    # fraction of UAV grid cells that must land on city cells for a pose to count
+    min_coverage: 0.5
   # voxel size in metres for downsampling both clouds before the first ICP (step 1)
   voxel_full: 1
   # voxel size in metres for downsampling both clouds before the second ICP (step 2)
@@ -186,6 +204,32 @@ fuse:
     blend_width: 0
     # in the blend band, a city point stays when no UAV point lies within this xy distance
     blend_radius: 1
+  # quality figures and the verdict ok / suspect / failed (--strict fails on anything but ok)
+  quality:
+    # metres: a corrected UAV point overlaps the city when a city point lies this close (0 = auto: max(1, 2.5 x city ground spacing))
+    overlap_distance: 0
+    # overlap ratio (fraction of UAV points overlapping the city) at or above which the overlap is ok
+    overlap_ok: 0.95
+    # overlap ratio below which the fusion failed
+    overlap_failed: 0.8
+    # metres: median point-to-plane residual (overlapping UAV points vs the city) at or below which it is ok, plus residual_ok_per_spacing x the city point spacing
+    residual_ok: 0.08
+    # added to residual_ok per metre of city point spacing (the normals of a sparse city are coarser)
+    residual_ok_per_spacing: 0.1
+    # metres: median point-to-plane residual above which the fusion failed
+    residual_failed: 0.5
+    # metres: final seam-gap p95 at or below which the seam is ok
+    seam_p95_ok: 0.3
+    # metres: final seam-gap p95 above which the fusion failed
+    seam_p95_failed: 0.75
+    # metres: largest |dz| of the non-rigid field that is ok; above twice this the fusion failed
+    field_bound: 2.5
+    # ground-difference observations per control point of the non-rigid field below which the field is suspect (under-determined: the smoothness term, not the data, shapes it)
+    field_support_ok: 1
+    # x/y constraint (sqrt of the smallest eigenvalue of the mean horizontal normal outer product) below which x/y is poorly observed (suspect: flat ground cannot fix a horizontal offset)
+    xy_constraint_ok: 0.05
+    # global search ambiguity (best score / best score of a pose at least 2 cells or 3 degrees away) above which the coarse pose is suspect (repetitive or featureless terrain)
+    ambiguity_ok: 0.98
 # sampling of both meshes for the registration
 sample:
   # target sampling density in points per square metre of mesh surface
@@ -196,7 +240,7 @@ sample:
   poisson_oversample: 5
   # random seed (same seed, same points)
   seed: 1
-  # point colour: auto (texture > vertex colour > material colour), texture, vertex, material, none
+  # point colour: auto (texture > vertex colour > face colour > material colour), texture, vertex, face, material, none
   color: "none"
   # store the face normal as extra dims normal_x, normal_y, normal_z
   normals: false
@@ -210,8 +254,18 @@ sample:
   tileset_max_geometric_error: 0
   # b3dm/tileset.json in ECEF: ecef keeps ECEF, enu re-expresses in the local east-north-up frame (z up)
   tileset_frame: "enu"
-  # a material's texture file must exist (false: warn and use the material colour)
+  # a material's texture file must exist (false: warn and use the vertex, face or material colour)
   require_textures: true
+  # labelled meshes: per-face labels -> point classification (ASPRS codes)
+  labels:
+    # where face labels come from: none, auto, property (PLY face property), group (OBJ group, glTF mesh name), material (material name)
+    source: "none"
+    # property source: the face property holding the label (empty: label, then class)
+    property: ""
+    # raw label -> ASPRS code, entries "VALUE=CODE" (e.g. "3=6" or "building=6"); empty: property values are the codes
+    map: []
+    # ASPRS code of faces whose raw label the map does not name (1 = unclassified)
+    unmapped: 1
 # ground of the sampled meshes: csf (cloth-simulation filter on the samples) or points (--uav-points/--city-points labelled clouds)
 ground_from: "csf"
 # ground filter used when ground_from is csf

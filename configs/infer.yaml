@@ -18,7 +18,7 @@ tile_xy: 0
 halo: -1
 # tiles owning fewer points than this are skipped (their points stay unlabelled = out_unlabelled)
 min_tile_points: 1
-# voxel size that follows the measured point density (sparse files)
+# voxel size that follows the measured point density (sparse files; not for catalogs)
 density:
   # voxelize sparse files at a coarser voxel size (cost follows points, not area)
   enabled: false

@@ -7,6 +7,7 @@
 // `sample` section starts from --mesh-config FILE (the mesh options every
 // binary takes), so one file with require_textures: false serves the whole chain.
 #include <chrono>
+#include <filesystem>
 #include <cstdio>
 
 #include "data/core/output_paths.hpp"
@@ -37,6 +38,11 @@ int main(int argc, char** argv) {
     MeshLabelConfig cfg;
     cfg.sample = mesh_sample_defaults();  // --mesh-config, the file every mesh binary takes, then --config
     if (!cli::load_config(common, cfg)) return 0;
+    // The prefix's folder is created, as the mesh writers always did; the outputs must not be inputs.
+    const std::filesystem::path folder = std::filesystem::path(prefix).parent_path();
+    std::error_code ec;
+    if (!folder.empty()) std::filesystem::create_directories(folder, ec);
+    if (ec) throw Error(prefix, "cannot create the output folder " + folder.string() + ": " + ec.message());
     check_outputs({mesh_path, points_path, truth_path}, {prefix + ".obj", prefix + ".ply", prefix + "_areas.json"});
     if (!output.empty()) cfg.output = output;
     config::validate(cfg, "command line");

@@ -39,14 +39,29 @@ PointLabels all_non_ground(size_t n) {
   return pl;
 }
 
+// The step is off by default (infer.yaml); these tests switch it on.
+GroundHybridConfig enabled_config() {
+  GroundHybridConfig cfg;
+  cfg.enabled = true;
+  return cfg;
+}
+
 }  // namespace
+
+TEST(GroundHybrid, OffByDefault) {
+  std::vector<uint8_t> truth;
+  PointCloud c = scene(1.0, truth);
+  PointLabels pl = all_non_ground(c.size());
+  EXPECT_FALSE(ground_hybrid(c, pl, GroundHybridConfig(), nullptr, nullptr));
+  for (uint8_t l : pl.label) EXPECT_EQ(l, kBuilding);
+}
 
 TEST(GroundHybrid, SparseTileTakesTheFilterGround) {
   std::vector<uint8_t> truth;
   PointCloud c = scene(1.0, truth);
   PointLabels pl = all_non_ground(c.size());
   uint64_t changed = 0;
-  ASSERT_TRUE(ground_hybrid(c, pl, GroundHybridConfig(), nullptr, &changed));
+  ASSERT_TRUE(ground_hybrid(c, pl, enabled_config(), nullptr, &changed));
   size_t right = 0;
   for (size_t i = 0; i < c.size(); ++i) right += (pl.label[i] == kGround) == bool(truth[i]);
   EXPECT_GT(double(right) / c.size(), 0.97);
@@ -61,7 +76,7 @@ TEST(GroundHybrid, DenseTileIsLeftAlone) {
   PointCloud c = scene(6.0, truth);  // above max_density 5
   PointLabels pl = all_non_ground(c.size());
   uint64_t changed = 1;
-  EXPECT_FALSE(ground_hybrid(c, pl, GroundHybridConfig(), nullptr, &changed));
+  EXPECT_FALSE(ground_hybrid(c, pl, enabled_config(), nullptr, &changed));
   EXPECT_EQ(changed, 0u);
   for (auto l : pl.label) EXPECT_EQ(l, kBuilding);
 }
@@ -79,7 +94,7 @@ TEST(GroundHybrid, ConfidentModelGroundAndVetoes) {
   size_t gnd = 0;
   while (!truth[gnd]) ++gnd;
   pl.p_ground[gnd] = 0.01f;
-  GroundHybridConfig cfg;
+  GroundHybridConfig cfg = enabled_config();
   cfg.p_reject = 0.02;
   ASSERT_TRUE(ground_hybrid(c, pl, cfg, nullptr, nullptr));
   EXPECT_EQ(pl.label[roof], kGround);
@@ -106,7 +121,7 @@ TEST(GroundHybrid, WholeCloudRasterMatchesTheFilter) {
   EXPECT_GE(double(same) / c.size(), 0.999);
   // Through the step: the whole-cloud raster gives the filter's ground.
   PointLabels pl = all_non_ground(c.size());
-  GroundHybridConfig cfg;
+  GroundHybridConfig cfg = enabled_config();
   cfg.p_keep = 1.0;
   ASSERT_TRUE(ground_hybrid(c, pl, cfg, &r, nullptr));
   for (size_t i = 0; i < c.size(); ++i)

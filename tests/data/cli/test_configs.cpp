@@ -44,7 +44,17 @@ TEST(Configs, NoShippedYamlIsLeftUntested) {
   std::set<std::string> untested;
   for (const auto& e : std::filesystem::directory_iterator(terraseg::test::source_dir() + "/configs")) {
     const std::string name = e.path().filename().string();
-    if (e.path().extension() == ".yaml" && name != "classes.yaml" && !kShipped.count(name)) untested.insert(name);
+    if (e.path().extension() == ".yaml" && name != "classes.yaml" && name != "mesh-sum.yaml" && !kShipped.count(name))
+      untested.insert(name);
   }
   EXPECT_TRUE(untested.empty()) << "add to kShipped: " << *untested.begin();
+}
+
+// configs/mesh-sum.yaml is a partial mesh config (SUM face labels onto ASPRS codes), not a
+// --help-config dump: it must load and validate as the mesh options every mesh binary takes.
+TEST(Configs, MeshSumMapLoadsAsMeshOptions) {
+  const std::string f = terraseg::test::source_dir() + "/configs/mesh-sum.yaml";
+  auto r = terraseg::test::run_binary("terraseg-mesh-sample", {"--mesh-config", f, "--help-config"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("source: \"property\""), std::string::npos) << r.out;
 }
