@@ -1,4 +1,5 @@
 #include "data/io/las_io.hpp"
+#include "data/io/bytes.hpp"
 
 #include <sys/stat.h>
 
@@ -22,17 +23,8 @@ namespace terraseg::las {
 namespace {
 
 // ---------------------------------------------------------------- bytes
-// LAS is little endian; this code assumes a little-endian host (x86, ARM).
-template <class T>
-T ld(const uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  return v;
-}
-template <class T>
-void st(uint8_t* p, T v) {
-  std::memcpy(p, &v, sizeof(T));
-}
+using bytes::ld;
+using bytes::st;
 std::string fixed_str(const uint8_t* p, size_t n) {
   size_t k = 0;
   while (k < n && p[k]) ++k;

@@ -1,4 +1,5 @@
 #include "data/io/las_transcode.hpp"
+#include "data/io/bytes.hpp"
 
 #include <sys/stat.h>
 #include <sys/types.h>
@@ -17,16 +18,8 @@
 namespace terraseg::las {
 namespace {
 
-template <class T>
-T ld(const uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  return v;
-}
-template <class T>
-void st(uint8_t* p, T v) {
-  std::memcpy(p, &v, sizeof(T));
-}
+using bytes::ld;
+using bytes::st;
 
 bool ends_with_laz(const std::string& p) {
   if (p.size() < 4) return false;

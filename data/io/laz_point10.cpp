@@ -1,4 +1,5 @@
 #include "data/io/laz_point10.hpp"
+#include "data/io/bytes.hpp"
 
 #include <cstdlib>
 #include <cstring>
@@ -14,16 +15,8 @@ constexpr uint8_t kReturnMap[8][8] = {
     {9, 10, 11, 12, 13, 14, 15, 14}, {8, 9, 10, 11, 12, 13, 14, 15}};
 inline uint32_t return_level(uint32_t n, uint32_t r) { return n > r ? n - r : r - n; }
 
-template <class T>
-T ld(const uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  return v;
-}
-template <class T>
-void st(uint8_t* p, T v) {
-  std::memcpy(p, &v, sizeof(T));
-}
+using bytes::ld;
+using bytes::st;
 
 }  // namespace
 

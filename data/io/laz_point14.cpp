@@ -1,4 +1,5 @@
 #include "data/io/laz_point14.hpp"
+#include "data/io/bytes.hpp"
 
 #include <cstring>
 
@@ -24,16 +25,8 @@ inline uint32_t level8(uint32_t n, uint32_t r) {
 // Single (3) / first (1) / last (2) / intermediate (0) return.
 inline uint32_t return_kind(uint32_t r, uint32_t n) { return (r == 1 ? 1u : 0u) + (r >= n ? 2u : 0u); }
 
-template <class T>
-T ld(const uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  return v;
-}
-template <class T>
-void st(uint8_t* p, T v) {
-  std::memcpy(p, &v, sizeof(T));
-}
+using bytes::ld;
+using bytes::st;
 
 }  // namespace
 

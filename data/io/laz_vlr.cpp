@@ -1,4 +1,5 @@
 #include "data/io/laz_vlr.hpp"
+#include "data/io/bytes.hpp"
 
 #include <sys/types.h>
 
@@ -13,12 +14,7 @@
 namespace terraseg::laz {
 namespace {
 
-template <class T>
-T ld(const uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  return v;
-}
+using bytes::ld;
 template <class T>
 void st(std::vector<uint8_t>& out, T v) {
   uint8_t b[sizeof(T)];
