@@ -13,7 +13,9 @@ IntegerCodec::IntegerCodec(uint32_t bits, uint32_t contexts, bool decoder, uint3
   mbits_.reserve(contexts_);
   for (uint32_t i = 0; i < contexts_; ++i) mbits_.emplace_back(corr_bits_ + 1, decoder);
   corr_.reserve(corr_bits_ + 1);
-  corr_.emplace_back(2, decoder);  // placeholder for k = 0 (coded with corr0_)
+  // corr_[k] models correctors of bit length k; k = 0 is a single bit coded with corr0_,
+  // so slot 0 stays an unused two-symbol model that keeps the index equal to k.
+  corr_.emplace_back(2, decoder);
   for (uint32_t i = 1; i <= corr_bits_; ++i) corr_.emplace_back(1u << (i <= bits_high_ ? i : bits_high_), decoder);
 }
 

@@ -24,6 +24,7 @@
 #include "infer/scratch.hpp"
 #include "model/hierarchy.hpp"
 #include "test_support.hpp"
+#include "infer/tiny_model.hpp"
 
 namespace fs = std::filesystem;
 using namespace terraseg;
@@ -55,22 +56,6 @@ PointCloud town(size_t n = 24000) {
   return c;
 }
 
-CheckpointMeta tiny_meta() {
-  CheckpointMeta m;
-  m.norm.names = voxel_feature_names();
-  m.norm.mean.assign(m.norm.names.size(), 0.f);
-  m.norm.std.assign(m.norm.names.size(), 1.f);
-  for (NetConfig* net : {&m.ground_net, &m.split_net}) {
-    net->depth = 2;
-    net->base_channels = 8;
-    net->point_channels = 8;
-    net->head_channels = 8;
-  }
-  m.voxel.tile_xy = 32;  // 16 m tiles: every file border cuts through tiles
-  m.voxel.halo = 4;
-  m.voxel.tile_z = 48;
-  return m;
-}
 
 // The merged file and its 4 quarters (cut off the tile grid) in dir/cat.
 struct Scene {
@@ -92,7 +77,7 @@ Scene write_scene(const test::TempDir& dir, size_t n = 24000) {
 
 std::string save_model(const test::TempDir& dir) {
   const std::string p = dir.file("ckpt");
-  Hierarchy(tiny_meta(), 7).save(p);
+  Hierarchy(test::tiny_meta(48), 7).save(p);
   return p;
 }
 

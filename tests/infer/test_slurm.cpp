@@ -16,6 +16,7 @@
 #include "infer/manifest.hpp"
 #include "model/hierarchy.hpp"
 #include "test_support.hpp"
+#include "infer/tiny_model.hpp"
 
 namespace fs = std::filesystem;
 using namespace terraseg;
@@ -43,21 +44,6 @@ int processes_mentioning(const std::string& needle) {
   return n;
 }
 
-CheckpointMeta tiny_meta() {
-  CheckpointMeta m;
-  m.norm.names = voxel_feature_names();
-  m.norm.mean.assign(m.norm.names.size(), 0.f);
-  m.norm.std.assign(m.norm.names.size(), 1.f);
-  for (NetConfig* net : {&m.ground_net, &m.split_net}) {
-    net->depth = 2;
-    net->base_channels = 8;
-    net->point_channels = 8;
-    net->head_channels = 8;
-  }
-  m.voxel.tile_xy = 32;
-  m.voxel.halo = 4;
-  return m;
-}
 }  // namespace
 
 TEST(Slurm, JobArrayOverACatalogGivesTheBytesOfOneProcess) {
@@ -82,7 +68,7 @@ TEST(Slurm, JobArrayOverACatalogGivesTheBytesOfOneProcess) {
   fs::create_directories(cat);
   for (int k = 0; k < 4; ++k) write_cloud(w.subset(q[k]), cat + "/q" + std::to_string(k) + ".las");
   const std::string ckpt = dir.file("ckpt");
-  Hierarchy(tiny_meta(), 3).save(ckpt);
+  Hierarchy(test::tiny_meta(), 3).save(ckpt);
   const std::string ref = dir.file("ref"), out = dir.file("out"), work = dir.file("cluster");
   ASSERT_EQ(test::run_binary("terraseg-infer", {"--input", cat, "--output-dir", ref, "--checkpoint", ckpt, "--quiet"})
                 .exit_code,
