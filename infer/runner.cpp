@@ -1,5 +1,6 @@
 #include "infer/runner.hpp"
 
+#include <malloc.h>
 #include <omp.h>
 #include <unistd.h>
 
@@ -36,6 +37,19 @@ double thread_cpu() {
   timespec ts;
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+// The networks allocate and free the same few MB tensors for every batch. glibc's defaults hand
+// blocks above its (adaptive) mmap threshold back to the kernel on free and trim the heap top,
+// so every batch page-faults its tensors in again (~15% of a sparse file's CPU time in kernel
+// page-fault handling). Keep freed memory for reuse instead: the peak stays what it was.
+void keep_freed_memory() {
+  static const bool once = [] {
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest: blocks up to 32 MB come from the heap
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);   // never shrink the heap top below 1 GB of slack
+    return true;
+  }();
+  (void)once;
 }
 
 void to_metres(PointCloud& c, double mxy, double mz) {
@@ -405,6 +419,7 @@ void segment_tiles(TileBucketer& buckets, const RunPlan& plan, const ColourScale
 InferReport run_inference(const std::string& input, const std::string& output, const Hierarchy& model,
                           const InferConfig& cfg, const CatalogScope* scope) {
   const auto t_start = clk::now();
+  keep_freed_memory();
   InferReport rep;
   auto reader = open_reader(input);
   const RunPlan plan = plan_run(input, *reader, model, cfg, scope, rep);

@@ -122,6 +122,51 @@ SegNetImpl::SegNetImpl(const NetConfig& c, int in_feat, int tz, int num_classes)
   h2 = register_module("h2", torch::nn::Linear(cfg.head_channels, num_classes));
 }
 
+namespace {
+// 1x1 convolution of the columns `occ` (rows x: [M, Cin]) as the [Cout, M] block THNN's frame
+// gemm computes for them (out = W * x^T, then += over Cin in order; bias first when given): the
+// same netlib/BLAS call per output element, so the values are bit-identical to the dense conv's.
+torch::Tensor conv1x1_columns(const torch::nn::Conv2d& conv, const torch::Tensor& xt) {
+  const int64_t O = conv->weight.size(0), C = conv->weight.size(1);
+  const auto w = conv->weight.view({O, C});
+  if (conv->bias.defined()) return torch::addmm(conv->bias.view({O, 1}).expand({O, xt.size(1)}), w, xt);
+  return torch::mm(w, xt);
+}
+}  // namespace
+
+// Eval-mode pillar2d: the z profile, the column mean, the stem and zout only on the occupied
+// columns (a 1x1 conv of an empty column is 0 before its norm, and zout is read only where a
+// voxel is), so their cost follows the points; the U-Net stays dense. Bit-identical to the
+// dense path when that one runs THNN (one torch thread, batches < 16: make_batch at inference).
+torch::Tensor SegNetImpl::forward_sparse(const Batch& b, const torch::Tensor& h, const torch::Tensor& zb) {
+  const int64_t N = b.feats.size(0), ncol = b.B * b.nx * b.ny, E = cfg.z_embed, P = cfg.point_channels;
+  const int base = cfg.base_channels;
+  auto ones = torch::ones({N, 1});
+  auto uq = at::_unique(b.col, /*sorted=*/true, /*return_inverse=*/true);
+  const auto& occ = std::get<0>(uq);
+  const auto& inv = std::get<1>(uq);
+  const int64_t M = occ.size(0);
+  auto cells = inv * nzb + zb;
+  auto e = zproj(h);
+  auto grid = torch::zeros({M * nzb, E + 1}).index_add(0, cells, torch::cat({e, ones}, 1));
+  auto cnt = grid.narrow(1, E, 1);
+  auto zf = torch::cat({grid.narrow(1, 0, E) / cnt.clamp_min(1.0), torch::log1p(cnt)}, 1).view({M, nzb * (E + 1)});
+  auto colsum = torch::zeros({M, P}).index_add(0, inv, h);
+  auto colcnt = torch::zeros({M, 1}).index_add(0, inv, ones);
+  auto rows = torch::cat({zf, colsum / colcnt.clamp_min(1.0)}, 1);
+  auto s = conv1x1_columns(stem, rows.t().contiguous());  // [base, M]
+  auto stem_out = torch::zeros({base, ncol}).index_copy_(1, occ, s).view({base, b.B, b.nx, b.ny}).permute({1, 0, 2, 3});
+  auto u = unet(torch::relu(stem_norm(stem_out.contiguous())));
+  auto g = u.permute({0, 2, 3, 1}).reshape({ncol, base}).index_select(0, b.col);
+  auto hin = torch::cat({h, g, b.feats.narrow(1, in_features - 1, 1)}, 1);
+  if (cfg.z_out > 0) {
+    auto uc = u.permute({1, 0, 2, 3}).reshape({base, ncol}).index_select(1, occ);  // [base, M]
+    auto zo = conv1x1_columns(zout, uc).t().contiguous().view({M * nzb, cfg.z_out}).index_select(0, cells);
+    hin = torch::cat({hin, zo}, 1);
+  }
+  return hin;
+}
+
 torch::Tensor SegNetImpl::forward(const Batch& b) {
   const int64_t N = b.feats.size(0);
   const int64_t ncol = b.B * b.nx * b.ny;
@@ -132,8 +177,9 @@ torch::Tensor SegNetImpl::forward(const Batch& b) {
     const int64_t P = cfg.point_channels, E = cfg.z_embed;
     auto h = torch::relu(pn1(p1(b.feats)));
     h = torch::relu(pn2(p2(h)));
-    auto e = zproj(h);
     auto zb = torch::div(b.z, cfg.z_bin, "floor").clamp_max(nzb - 1);
+    if (!is_training()) return h2(hdrop(torch::relu(h1(forward_sparse(b, h, zb)))));
+    auto e = zproj(h);
     auto cells = b.col * nzb + zb;
     auto grid = torch::zeros({ncol * nzb, E + 1}).index_add(0, cells, torch::cat({e, ones}, 1));
     auto cnt = grid.narrow(1, E, 1);

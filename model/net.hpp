@@ -66,6 +66,8 @@ Batch make_batch(const std::vector<const VoxelTile*>& tiles, const CheckpointMet
 struct SegNetImpl : torch::nn::Module {
   SegNetImpl(const NetConfig& cfg, int in_features, int tile_z, int num_classes = 2);
   torch::Tensor forward(const Batch& b);
+  // Eval mode, pillar2d: the per-voxel head input, stem and zout on the occupied columns only.
+  torch::Tensor forward_sparse(const Batch& b, const torch::Tensor& h, const torch::Tensor& zb);
   NetConfig cfg;
   int in_features, tile_z, nzb = 1, zc = 1;
   // pillar2d
