@@ -86,6 +86,44 @@ post:
     floating_p_max: 0.95
     # building/tree for relabelled points: 'model' = model S's output for the point's voxel (S runs on every voxel), 'nearest' = label of the nearest non-ground point
     s_decision: "model"
+  # step 1b: building/tree refinement from planar roof segments and multi-return scatter
+  building_refine:
+    # refine model S's building/tree labels from geometry: large planar roof segments -> building, non-planar multi-return points away from roofs -> tree
+    enabled: false
+    # neighbourhood radius in point spacings (spacing = 1/sqrt(points per m^2 of occupied 5 m cells of the tile))
+    radius_spacing: 4
+    # metres: smallest neighbourhood radius
+    min_radius: 1
+    # metres: tiles that need a larger radius (too sparse) are left to the model
+    max_radius: 6
+    # fewer neighbours within the radius (self included): no shape, no decision
+    min_neighbors: 6
+    # smallest l2/l1 of a roof point's neighbourhood (lower: a line, not a surface)
+    min_l2: 0.1
+    # largest l3/l2 of a roof point's neighbourhood (0 = a perfect plane)
+    max_l3: 0.05
+    # roughness of a roof point (distance to its neighbours' plane / radius); rougher points are not roof
+    max_roughness: 0.1
+    # degrees: steepest roof plane (walls and steeper planes are not grown)
+    max_slope_deg: 60
+    # degrees: a neighbour joins a segment when its normal is within this of the current point's and the seed's
+    max_angle_deg: 15
+    # metres: a neighbour joins a segment when this close to the current point's plane
+    plane_tol: 0.2
+    # m^2: smallest roof segment (occupied xy cells of max(0.5 m, spacing))
+    min_area: 25
+    # metres: smallest median height of a roof segment above the tile's ground
+    min_height: 2
+    # largest fraction of a roof segment's points that are one of several returns
+    max_multi_return: 0.3
+    # roof points that model S calls tree become building only if P(building) >= this
+    p_floor: 0.02
+    # scattered building points away from roofs become tree when at least this fraction of their neighbours are one of several returns
+    tree_multi_return: 0.5
+    # smallest l3/l2 of a building point's neighbourhood for it to become tree (scattered, not a surface)
+    tree_min_l3: 0.15
+    # building points become tree only if model S's P(building) < this
+    p_ceiling: 0.98
   # step 2: fully connected CRF smoothing of building/tree
   crf:
     # run the fully connected CRF smoothing of building/tree labels

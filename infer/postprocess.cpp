@@ -32,12 +32,17 @@ void PostprocessReport::add(const PostprocessReport& o) {
   ground_hybrid += o.ground_hybrid;
   ground_small += o.ground_small;
   ground_floating += o.ground_floating;
+  refine_to_building += o.refine_to_building;
+  refine_to_tree += o.refine_to_tree;
+  refine_tiles += o.refine_tiles;
+  refine_skipped_sparse += o.refine_skipped_sparse;
   crf_changed += o.crf_changed;
   clean_changed += o.clean_changed;
   clean_region += o.clean_region;
   clean_skipped_no_rgb = clean_skipped_no_rgb || o.clean_skipped_no_rgb;
   seconds_hybrid += o.seconds_hybrid;
   seconds_ground += o.seconds_ground;
+  seconds_refine += o.seconds_refine;
   seconds_crf += o.seconds_crf;
   seconds_clean += o.seconds_clean;
 }
@@ -124,7 +129,8 @@ uint64_t building_clean(const PointCloud& cloud, double rgb_scale, PointLabels& 
 }
 
 PostprocessReport postprocess(const PointCloud& cloud, bool use_rgb, double rgb_scale, PointLabels& pl,
-                              const PostprocessConfig& cfg, const PmfRaster* whole_ground) {
+                              const PostprocessConfig& cfg, const PmfRaster* whole_ground,
+                              const std::vector<uint8_t>* returns) {
   PostprocessReport rep;
   if (pl.size() != cloud.size()) throw Error("postprocess", "labels do not match the points");
   bool hybrid = false;
@@ -137,6 +143,15 @@ PostprocessReport postprocess(const PointCloud& cloud, bool use_rgb, double rgb_
     GroundComponentsConfig gc = cfg.ground_components;
     if (hybrid) gc.floating = false;
     ground_components(cloud, pl, gc, rep);
+  }
+  if (cfg.building_refine.enabled) {
+    const double t0 = thread_cpu_seconds();
+    const BuildingRefineReport r = building_refine(cloud, returns, pl, cfg.building_refine);
+    rep.refine_to_building = r.to_building;
+    rep.refine_to_tree = r.to_tree;
+    rep.refine_tiles = r.skipped_sparse ? 0 : 1;
+    rep.refine_skipped_sparse = r.skipped_sparse;
+    rep.seconds_refine = thread_cpu_seconds() - t0;
   }
   if (cfg.crf.enabled) {
     const double t0 = thread_cpu_seconds();

@@ -10,6 +10,9 @@
 //   1. ground_components: ground points in small connected components or
 //      floating above the local ground surface become non-ground (S decides
 //      building/tree);
+//   1b. building_refine: building/tree from planar roof segments and
+//      multi-return scatter, where the geometry is confident
+//      (infer/building_refine.hpp);
 //   2. crf: fully connected CRF smoothing of the building/tree labels
 //      (position + colour kernels, mean-field on a permutohedral lattice);
 //   3. building_clean: local CRF over the building/tree interface with a
@@ -23,6 +26,7 @@
 #include "data/core/classes.hpp"
 #include "data/core/config.hpp"
 #include "data/core/point_cloud.hpp"
+#include "infer/building_refine.hpp"
 #include "infer/crf.hpp"
 #include "infer/ground_hybrid.hpp"
 
@@ -115,12 +119,15 @@ struct BuildingCleanConfig {
 struct PostprocessConfig {
   GroundHybridConfig ground_hybrid;
   GroundComponentsConfig ground_components;
+  BuildingRefineConfig building_refine;
   CrfConfig crf;
   BuildingCleanConfig building_clean;
   template <class V>
   void visit(V& v) {
     v.section("ground_hybrid", ground_hybrid, "step 0: classical ground filter combined with model G on sparse tiles");
     v.section("ground_components", ground_components, "step 1: ground connected components");
+    v.section("building_refine", building_refine,
+              "step 1b: building/tree refinement from planar roof segments and multi-return scatter");
     v.section("crf", crf, "step 2: fully connected CRF smoothing of building/tree");
     v.section("building_clean", building_clean, "step 3: building cleaning by colour (needs RGB)");
   }
@@ -130,11 +137,13 @@ struct PostprocessConfig {
 struct PostprocessReport {
   uint64_t ground_hybrid = 0;                       // points whose label the classical filter changed
   uint64_t ground_small = 0, ground_floating = 0;  // points relabelled non-ground
+  uint64_t refine_to_building = 0, refine_to_tree = 0;  // points step 1b changed
+  uint64_t refine_tiles = 0, refine_skipped_sparse = 0;  // tiles step 1b ran on / left to the model
   uint64_t crf_changed = 0;                         // points whose building/tree label changed
   uint64_t clean_changed = 0;
   uint64_t clean_region = 0;                        // points in the local CRFs
   bool clean_skipped_no_rgb = false;
-  double seconds_hybrid = 0, seconds_ground = 0, seconds_crf = 0, seconds_clean = 0;
+  double seconds_hybrid = 0, seconds_ground = 0, seconds_refine = 0, seconds_crf = 0, seconds_clean = 0;
   void add(const PostprocessReport& o);
 };
 
@@ -153,7 +162,9 @@ double thread_cpu_seconds();
 // All enabled steps in order. use_rgb: the input has real colour;
 // rgb_scale converts stored rgb to 0..255 (1 for 8-bit data, 255/65535 for 16-bit).
 // whole_ground: the whole cloud's PMF raster for step 0 (ground_hybrid.hpp), or null.
+// returns: per point return bits for step 1b (data/tiles/voxel.hpp return_bits), or null.
 PostprocessReport postprocess(const PointCloud& cloud, bool use_rgb, double rgb_scale, PointLabels& pl,
-                              const PostprocessConfig& cfg, const PmfRaster* whole_ground = nullptr);
+                              const PostprocessConfig& cfg, const PmfRaster* whole_ground = nullptr,
+                              const std::vector<uint8_t>* returns = nullptr);
 
 }  // namespace terraseg

@@ -55,11 +55,13 @@ std::string InferReport::summary() const {
   s << "time total " << seconds_total << " s (" << (seconds_total > 0 ? points / seconds_total : 0)
     << " pts/s): pass1 read+bucket " << seconds_bucket << " s, write " << seconds_write << " s\n";
   s << "cpu-seconds per step: features+voxelize " << seconds_voxelize << ", model " << seconds_model
-    << ", post-processing " << seconds_post << " (hybrid " << post.seconds_hybrid << ", ground " << post.seconds_ground << ", crf " << post.seconds_crf
+    << ", post-processing " << seconds_post << " (hybrid " << post.seconds_hybrid << ", ground " << post.seconds_ground << ", refine " << post.seconds_refine << ", crf " << post.seconds_crf
     << ", clean " << post.seconds_clean << ")\n";
   s << "voxel size x" << density.scale << " (" << density.bbox_density << " pts/m^2 of the bounding box"
     << (density.measured ? ", " + std::to_string(density.density) + " of occupied cells" : std::string()) << ")\n";
   s << "post: ground hybrid changed " << post.ground_hybrid << ", ground->non-ground small " << post.ground_small << " floating " << post.ground_floating
+    << ", refine ->building " << post.refine_to_building << " ->tree " << post.refine_to_tree << " (tiles "
+    << post.refine_tiles << ", too sparse " << post.refine_skipped_sparse << ")"
     << ", crf changed " << post.crf_changed << ", building clean "
     << (post.clean_skipped_no_rgb ? std::string("skipped (no RGB)")
                                   : "changed " + std::to_string(post.clean_changed) + " of " +
@@ -353,7 +355,7 @@ GroupStats segment_group(TileBucketer& buckets, const std::vector<std::array<int
     ta = thread_cpu();
     st.voxels += vts[k].num_voxels();
     PointLabels pl = back_project(tbs[k], preds[k], pvs[k]);
-    st.post.add(postprocess(tbs[k].cloud, col.any, col.post, pl, plan.post, plan.whole_ground.get()));
+    st.post.add(postprocess(tbs[k].cloud, col.any, col.post, pl, plan.post, plan.whole_ground.get(), &tbs[k].ret));
     store_owned(tbs[k], pl, cfg.probabilities, store);
     st.s_post += thread_cpu() - ta;
     buckets.remove(tbs[k].ix, tbs[k].iy);

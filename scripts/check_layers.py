@@ -32,7 +32,8 @@ ALLOWED = {
     "data/cli": IO,
     "model": VOXEL,
     "train": GEOM + ["data/label/", "data/tiles/", "model/"],
-    "infer": IO + VOXEL + ["model/", "data/label/ground_filter.hpp"],  # ground hybrid
+    # ground hybrid; building refinement (features, neighbours)
+    "infer": IO + VOXEL + ["model/", "data/label/ground_filter.hpp", "data/geom/features.hpp", "data/geom/neighbors.hpp"],
     "fusion": GEOM + ["data/label/", "data/mesh/"],
 }
 # layer -> third-party header prefixes it may include
