@@ -11,7 +11,8 @@
 # Env: BIN (build/bin), CKPT (models/default), REAL (../shared/data/real),
 #      OUT (experiments/out/building_refine), TRAINED_ON (regions the checkpoint saw in training;
 #      default: those of the shipped model), VARIANTS ("name=opt,opt;name=..." extra variants beside
-#      off and on, each a list of --set assignments), KEEP=1 (keep the predicted clouds).
+#      off and on, each a list of --set assignments), KEEP=1 (keep the predicted clouds), RESUME=1
+#      (keep the predictions an interrupted run of the same OUT finished), UNITS (a subset).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${BIN:-build/bin}
@@ -39,7 +40,7 @@ declare -A UNIT=(
   [mississippi]="regions/mississippi_mvk_thin_usft.las"
   [warsaw]="regions/warsaw_small.las"
 )
-UNITS=${UNITS:-"montpellier fr_bat fr_centre fr_bridge stbarth delft sparse toronto rgb_sample_c rgb_autzen rgb_lidarprod savoie corsica pyrenees mississippi warsaw"}
+UNITS=${UNITS:-"warsaw rgb_sample_c corsica rgb_lidarprod delft stbarth montpellier fr_bat fr_centre fr_bridge rgb_autzen sparse toronto pyrenees savoie mississippi"}
 
 declare -A VAR=([off]="post.building_refine.enabled=false" [on]="post.building_refine.enabled=true")
 NAMES="off on"
@@ -52,21 +53,27 @@ done
 
 echo "# $(date -u +%FT%TZ) checkpoint $CKPT ($(git log -1 --format=%h -- "$CKPT" 2>/dev/null || echo '?')), git $(git rev-parse --short HEAD)$(git diff --quiet HEAD -- infer || echo '+dirty')"
 echo "# load at start: $(uptime)"
+[[ "${RESUME:-0}" == 1 ]] && echo "# RESUME=1: predictions already in $OUT from an interrupted run of the same binary are kept"
 for name in $NAMES; do echo "# variant $name: ${VAR[$name]}"; done
-for name in $NAMES; do
-  sets=()
-  IFS=',' read -ra kv <<< "${VAR[$name]}"
-  for a in "${kv[@]}"; do sets+=(--set "$a"); done
-  for u in $UNITS; do
+# Units outer, variants inner (every finished unit has all its variants); small dense units first.
+for u in $UNITS; do
+  for name in $NAMES; do
+    sets=()
+    IFS=',' read -ra kv <<< "${VAR[$name]}"
+    for a in "${kv[@]}"; do sets+=(--set "$a"); done
     truth=() pred=()
+    mkdir -p "$OUT/$name"
     for f in ${UNIT[$u]}; do
       p="$OUT/$name/$(basename "$f")"
-      mkdir -p "$OUT/$name"
-      "$BIN/terraseg-infer" -q --summary -c "$CKPT" -i "$REAL/$f" -o "$p" "${sets[@]}" > "$p.summary.txt"
+      # RESUME=1: a prediction whose summary exists is kept (an interrupted run goes on where it stopped)
+      if [[ "${RESUME:-0}" != 1 || ! -s "$p.summary.txt" || ! -s "$p" ]]; then
+        "$BIN/terraseg-infer" -q --summary -c "$CKPT" -i "$REAL/$f" -o "$p" "${sets[@]}" > "$p.summary.txt"
+      fi
       truth+=(--truth "$REAL/$f"); pred+=(--pred "$p")
     done
     "$BIN/terraseg-eval" -q "${truth[@]}" "${pred[@]}" --json "$OUT/$name/$u.json" > /dev/null
   done
+  echo "# $(date -u +%T) $u done" >&2
 done
 python3 - "$OUT" "$NAMES" "$UNITS" "$TRAINED_ON" <<'PY'
 import json, os, re, sys
