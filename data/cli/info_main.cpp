@@ -60,11 +60,7 @@ Json info_json(const std::string& file, const CloudHeader& h, const Stats& s, ui
     j["system_identifier"] = proto.las.system_identifier;
     j["generating_software"] = proto.las.generating_software;
   }
-  j["crs"] = Json{{"name", crs.name},
-                  {"epsg", crs.epsg},
-                  {"has_wkt", !crs.wkt.empty()},
-                  {"horizontal_units", to_string(crs.horizontal_units)},
-                  {"vertical_units", to_string(crs.vertical_units)}};
+  j["crs"] = crs_json(crs);
   Json& classes = j["classes"] = Json::object();
   for (int c = 0; c < 256; ++c)
     if (s.classes[c]) classes[std::to_string(c)] = s.classes[c];
@@ -146,9 +142,7 @@ int main(int argc, char** argv) {
           << num(proto.las.scale[2]) << "\n";
         o << "offset:        " << fixed3(proto.las.offset, 3) << "\n";
       }
-      o << "crs:           " << (crs.name.empty() ? std::string("(none)") : crs.name);
-      if (crs.epsg) o << " (EPSG:" << crs.epsg << ")";
-      o << "\n";
+      o << "crs:           " << describe(crs) << "\n";
       o << "units:         horizontal " << to_string(crs.horizontal_units) << ", vertical "
         << to_string(crs.vertical_units) << "\n";
       o << "rgb:           "

@@ -1,5 +1,7 @@
 #include "data/core/json.hpp"
 
+#include "data/core/point_cloud.hpp"
+
 #include "data/core/error.hpp"
 
 namespace terraseg {
@@ -58,6 +60,18 @@ Json parse_json(const std::string& text, const std::string& where) {
     const size_t p = what.find("] ");  // drop nlohmann's "[json.exception.parse_error.101] " tag
     throw Error(where, "invalid JSON: " + (p == std::string::npos ? what : what.substr(p + 2)));
   }
+}
+
+Json crs_json(const Crs& c) {
+  return Json{{"name", c.name},
+              {"epsg", c.epsg},
+              {"description", describe(c)},
+              {"geographic", c.geographic},
+              {"user_defined", c.user_defined},
+              {"vertical", Json{{"name", c.vertical_name}, {"epsg", c.vertical_epsg}, {"ellipsoidal", c.ellipsoidal_heights}}},
+              {"has_wkt", !c.wkt.empty()},
+              {"horizontal_units", to_string(c.horizontal_units)},
+              {"vertical_units", to_string(c.vertical_units)}};
 }
 
 }  // namespace terraseg

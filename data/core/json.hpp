@@ -11,6 +11,11 @@
 namespace terraseg {
 
 using Json = nlohmann::ordered_json;
+struct Crs;
+
+// A CRS for reports: {"name", "epsg", "description", "geographic", "user_defined",
+// "vertical": {"name", "epsg", "ellipsoidal"}, "has_wkt", "horizontal_units", "vertical_units"}.
+Json crs_json(const Crs& crs);
 
 // The text of `j`: objects and arrays nested less than `expand_depth` deep
 // get one member per line (two-space indent); deeper ones stay on one line as

@@ -24,6 +24,32 @@ double metres_per_unit(LinearUnit u) {
   }
 }
 
+std::string describe_vertical(const Crs& c) {
+  if (c.ellipsoidal_heights) return "ellipsoidal heights";
+  if (c.vertical_name.empty() && c.vertical_epsg == 0) return "unknown";
+  std::string s = c.vertical_name.empty() ? "EPSG:" + std::to_string(c.vertical_epsg) : c.vertical_name;
+  if (c.vertical_epsg && !c.vertical_name.empty()) s += " (EPSG:" + std::to_string(c.vertical_epsg) + ")";
+  return s;
+}
+
+std::string describe(const Crs& c) {
+  if (c.empty() && !c.has_vertical()) return "(none)";
+  std::string s = c.name.empty() ? (c.epsg ? "EPSG:" + std::to_string(c.epsg) : std::string("unnamed CRS")) : c.name;
+  const bool named_compound = !c.vertical_name.empty() && !c.name.empty() && c.name.find(c.vertical_name) != std::string::npos;
+  std::string codes;
+  if (c.epsg && s != "EPSG:" + std::to_string(c.epsg)) codes = "EPSG:" + std::to_string(c.epsg);
+  if (named_compound && c.vertical_epsg) codes += (codes.empty() ? "EPSG:" : "+") + std::to_string(c.vertical_epsg);
+  if (!codes.empty()) s += " (" + codes + ")";
+  if (c.user_defined) s += " [user-defined GeoTIFF CRS, keys kept]";
+  if (c.geographic) s += " [geographic, degrees]";
+  const std::string v = describe_vertical(c);
+  if (v == "unknown")
+    s += " + vertical datum unknown";
+  else if (!named_compound)
+    s += " + " + v;
+  return s;
+}
+
 bool PointCloud::rgb_nonzero() const {
   for (const auto& c : rgb)
     if (c[0] || c[1] || c[2]) return true;

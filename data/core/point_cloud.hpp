@@ -21,14 +21,33 @@ const char* to_string(LinearUnit u);
 // Metres per unit (1, 0.3048, 1200/3937); unknown -> 1.
 double metres_per_unit(LinearUnit u);
 
+// A coordinate reference system as read from a file: horizontal and, when the
+// file says so, vertical (compound CRS). Parsed by data/io/crs.hpp; PROJ
+// definitions are built from it in fusion/georef.hpp.
 struct Crs {
   std::string wkt;          // OGC WKT (from a LAS WKT VLR or built from GeoTIFF keys); may be empty
   std::string name;         // human name, e.g. "RGF93 v1 / Lambert-93"; empty if unknown
   int epsg = 0;             // horizontal EPSG code when known, else 0
   LinearUnit horizontal_units = LinearUnit::metre;  // units of x/y as stored
   LinearUnit vertical_units = LinearUnit::metre;    // units of z as stored
-  bool empty() const { return wkt.empty() && epsg == 0; }
+  bool geographic = false;  // horizontal coordinates are longitude/latitude degrees
+  // Vertical part: an orthometric datum (EPSG vertical CRS, e.g. 5773 EGM96
+  // height), heights above the ellipsoid of the horizontal datum, or unknown.
+  std::string vertical_name;        // e.g. "EGM96 height"; empty if unknown
+  int vertical_epsg = 0;            // EPSG code of the vertical CRS, else 0
+  bool ellipsoidal_heights = false;  // z is height above the ellipsoid (geographic 3D CRS, GeoTIFF ellipsoid code)
+  // GeoTIFF user-defined (32767) horizontal CRS: no EPSG code; its raw keys are
+  // kept below (and written back by the LAS writer when there is no WKT).
+  bool user_defined = false;
+  std::vector<uint8_t> geotiff_keys, geotiff_doubles, geotiff_ascii;  // records 34735 / 34736 / 34737 as read
+  bool empty() const { return wkt.empty() && epsg == 0 && geotiff_keys.empty(); }
+  bool has_vertical() const { return vertical_epsg != 0 || ellipsoidal_heights || !vertical_name.empty(); }
 };
+// One line for logs and reports: "RGF93 v1 / Lambert-93 (EPSG:2154) + NGF-IGN69 height (EPSG:5720)",
+// "... + ellipsoidal heights", "... + vertical datum unknown", "(none)".
+std::string describe(const Crs& crs);
+// The vertical part alone: "EGM96 height (EPSG:5773)", "ellipsoidal heights", "unknown".
+std::string describe_vertical(const Crs& crs);
 
 // A per-point field the core type has no column for (LAS extra bytes, PLY
 // properties). Values are stored unscaled (already multiplied by scale, plus offset).

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "data/io/crs.hpp"
 #include "data/io/io.hpp"
 
 namespace terraseg::las {
@@ -40,15 +41,6 @@ std::unique_ptr<PointWriter> open_las_writer(const std::string& path, const Poin
 // PLY writers.
 PointCloud layout_of_first(const PointCloud& prototype, const PointCloud& first_chunk);
 
-// CRS helpers (also used for PLY/mesh inputs that carry WKT).
-Crs crs_from_wkt(const std::string& wkt);
-// From a file's VLRs: WKT (preferred when global_encoding bit 4 is set or
-// no GeoTIFF keys exist), else the GeoTIFF keys.
-Crs crs_from_vlrs(const std::vector<LasVlr>& vlrs, uint16_t global_encoding);
-// Linear unit of well-known feet-based EPSG codes (state plane ft etc.);
-// LinearUnit::unknown when the code is not in the table.
-LinearUnit unit_of_epsg(int epsg);
-// Unit from a WKT/GeoTIFF unit name and/or metres-per-unit factor.
-LinearUnit unit_from_name(const std::string& name, double factor);
+// CRS helpers (crs_from_wkt, crs_from_vlrs, unit_of_epsg, ...): data/io/crs.hpp.
 
 }  // namespace terraseg::las
