@@ -167,6 +167,18 @@ torch::Tensor SegNetImpl::forward(const Batch& b) {
   return h2(hdrop(torch::relu(h1(hin))));
 }
 
+void SegNetImpl::zero_feature_inputs(const std::vector<int64_t>& cols) {
+  if (cols.empty()) return;
+  torch::NoGradGuard no_grad;
+  auto idx = torch::tensor(cols, torch::kLong);
+  if (cfg.arch == "pillar2d") {
+    p1->weight.index_fill_(1, idx, 0.0);
+  } else {
+    unet->enc.front()->c3a->weight.index_fill_(1, idx, 0.0);
+    h1->weight.index_fill_(1, idx, 0.0);
+  }
+}
+
 // ---------------------------------------------------------------- batches
 Batch make_batch(const std::vector<const VoxelTile*>& tiles, const CheckpointMeta& meta,
                  const std::vector<std::vector<uint8_t>>* masks) {
@@ -294,6 +306,16 @@ size_t Hierarchy::num_parameters() const {
   for (const auto& p : impl_->ground->parameters()) n += static_cast<size_t>(p.numel());
   for (const auto& p : impl_->split->parameters()) n += static_cast<size_t>(p.numel());
   return n;
+}
+
+void Hierarchy::zero_feature_inputs(const std::vector<size_t>& features) {
+  std::vector<int64_t> cols;
+  for (size_t j : features) {
+    if (j >= impl_->meta.norm.size()) throw Error("model", "feature index " + std::to_string(j) + " out of range");
+    cols.push_back(static_cast<int64_t>(j));
+  }
+  impl_->ground->zero_feature_inputs(cols);
+  impl_->split->zero_feature_inputs(cols);
 }
 
 TilePrediction Hierarchy::predict(const VoxelTile& tile) const {

@@ -52,6 +52,10 @@ class Hierarchy {
   std::vector<TilePrediction> predict(const std::vector<const VoxelTile*>& tiles, int tta = 1,
                                       double voxel_scale = 1.0) const;
 
+  // Sets to 0 the first-layer weights of G and S that read these features (indices into
+  // meta().norm): the outputs stop depending on them, exactly as for a feature fed as 0.
+  void zero_feature_inputs(const std::vector<size_t>& features);
+
   const CheckpointMeta& meta() const;
   CheckpointMeta& meta();
   // Weights size in bytes (float32), both networks.

@@ -66,6 +66,9 @@ Batch make_batch(const std::vector<const VoxelTile*>& tiles, const CheckpointMet
 struct SegNetImpl : torch::nn::Module {
   SegNetImpl(const NetConfig& cfg, int in_features, int tile_z, int num_classes = 2);
   torch::Tensor forward(const Batch& b);
+  // Zeroes the first-layer weights that read input feature columns `cols` (p1 for pillar2d; the
+  // first 3D convolution and the head for unet3d): the output no longer depends on those features.
+  void zero_feature_inputs(const std::vector<int64_t>& cols);
   NetConfig cfg;
   int in_features, tile_z, nzb = 1, zc = 1;
   // pillar2d

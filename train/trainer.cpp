@@ -295,6 +295,20 @@ void create_model(Run& run, const TrainData& data) {
   run.h = std::make_unique<Hierarchy>(std::move(meta), static_cast<uint64_t>(cfg.seed));
 }
 
+// Fine-tuning: a feature that the checkpoint was blind to and that the config does not blind is unblinded.
+void unblind_on_init(Run& run) {
+  const FeatureNorm& norm = run.h->meta().norm;
+  for (const auto& name : run.cfg.blind_features) {
+    auto it = std::find(norm.names.begin(), norm.names.end(), name);
+    if (it != norm.names.end() && norm.std[size_t(it - norm.names.begin())] > FeatureNorm::kConstantStd)
+      log::warn("blind_features: the checkpoint already uses '" + name + "'; fine-tuning keeps it");
+  }
+  std::vector<std::string> names = unblind_features(*run.h, fit_feature_norm(run), run.cfg.blind_features);
+  std::string list;
+  for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+  if (!names.empty()) log::info("unblinded (fresh normalisation, input weights from 0): " + list);
+}
+
 // Model: resumed, initialised from a checkpoint, or fresh; then stamped with this run's provenance.
 void open_model(Run& run, const TrainData& data) {
   if (run.req.resume) {
@@ -302,6 +316,7 @@ void open_model(Run& run, const TrainData& data) {
   } else if (!run.req.init.empty()) {
     run.h = std::make_unique<Hierarchy>(Hierarchy::load(run.req.init));
     log::info("initialised from " + run.req.init);
+    unblind_on_init(run);
   } else {
     create_model(run, data);
   }
@@ -626,6 +641,25 @@ void finish_epoch(Run& run, int epoch, EpochRecord& rec) {
 }
 
 }  // namespace
+
+std::vector<std::string> unblind_features(Hierarchy& h, const FeatureNorm& fresh,
+                                          const std::vector<std::string>& keep_blind) {
+  FeatureNorm& norm = h.meta().norm;
+  std::vector<std::string> names;
+  std::vector<size_t> cols;
+  for (size_t j = 0; j < norm.size(); ++j) {
+    auto f = std::find(fresh.names.begin(), fresh.names.end(), norm.names[j]);
+    if (norm.std[j] > FeatureNorm::kConstantStd || f == fresh.names.end()) continue;
+    if (std::find(keep_blind.begin(), keep_blind.end(), norm.names[j]) != keep_blind.end()) continue;
+    const size_t k = size_t(f - fresh.names.begin());
+    if (fresh.std[k] <= FeatureNorm::kConstantStd) continue;  // constant in the new data too
+    norm.mean[j] = fresh.mean[k], norm.std[j] = fresh.std[k];
+    names.push_back(norm.names[j]);
+    cols.push_back(j);
+  }
+  h.zero_feature_inputs(cols);
+  return names;
+}
 
 TrainSummary train(TrainData data, const TrainConfig& cfg, const TrainRequest& req) {
   set_model_threads(cfg.threads);

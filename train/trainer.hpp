@@ -159,6 +159,15 @@ struct TrainSummary {
 // Trains; writes the run folder. Throws Error on bad input.
 TrainSummary train(TrainData data, const TrainConfig& cfg, const TrainRequest& req);
 
+// Fine-tuning (TrainRequest::init): features that `h` is blind to (constant normalisation, fed
+// as 0) but that vary in the new training data (`fresh`: normalisation fitted on it) and are not
+// listed in `keep_blind` get `fresh`'s mean and std, and the first-layer weights that read them
+// are set to 0 (Hierarchy::zero_feature_inputs). The networks then start out computing exactly
+// what the checkpoint computed and learn to use those features (e.g. colour after a
+// colour-blind pre-training). Returns the names of the features unblinded.
+std::vector<std::string> unblind_features(Hierarchy& h, const FeatureNorm& fresh,
+                                          const std::vector<std::string>& keep_blind);
+
 // Voxel-level validation metrics of `h` on labelled tiles (rotation 0 only,
 // core voxels only, each voxel weighted by its point count), 3 classes.
 // If `ground_split` is non-null it gets the ground / non-ground matrix.

@@ -4,9 +4,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
+#include "data/tiles/tiles_h5.hpp"
 #include "model/hierarchy.hpp"
 #include "synth_tiles.hpp"
 #include "test_support.hpp"
@@ -197,6 +199,63 @@ TEST(Trainer, BlindFeaturesAreNeverSeen) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("no_such_feature"), std::string::npos) << e.what();
   }
+}
+
+// Fine-tuning a blind checkpoint with fewer blind features (as colour after a colour-blind
+// pre-training): the unblinded feature gets the training store's normalisation, its input weights
+// start at 0, so the model starts exactly as the blind one; after one step it is in the checkpoint.
+TEST(Trainer, FineTuneUnblindsFeaturesStartingFromTheBlindModel) {
+  test::TempDir tmp;
+  TrainConfig cfg = tiny_config(1);
+  for (NetConfig* n : {&cfg.ground_net, &cfg.split_net}) n->norm = "none";  // no BatchNorm statistics moving
+  cfg.blind_features = {"hag", "linearity"};
+  TrainRequest pre;
+  pre.output = tmp.file("pre");
+  TrainData data = tiny_data(4, 2);
+  VoxelTile probe = data.val[0];
+  const FeatureNorm plain = FeatureNorm::fit(data.train);
+  TileStoreMeta store_meta;
+  store_meta.voxel = data.voxel;
+  TileStoreWriter w(tmp.file("store.h5"), store_meta);
+  for (const auto& t : data.train) w.write(t);
+  w.close();
+  train(std::move(data), cfg, pre);
+
+  Hierarchy blind = Hierarchy::load(pre.output + "/best"), h = Hierarchy::load(pre.output + "/best");
+  const auto& names = h.meta().norm.names;
+  const size_t hag = size_t(std::find(names.begin(), names.end(), "hag") - names.begin());
+  const size_t lin = size_t(std::find(names.begin(), names.end(), "linearity") - names.begin());
+  ASSERT_LT(std::max(hag, lin), names.size());
+  EXPECT_EQ(unblind_features(h, plain, {"linearity"}), std::vector<std::string>{"hag"});
+  EXPECT_EQ(h.meta().norm.std[hag], plain.std[hag]);
+  EXPECT_EQ(h.meta().norm.mean[hag], plain.mean[hag]);
+  EXPECT_EQ(h.meta().norm.std[lin], 0.0f);
+  EXPECT_EQ(h.predict(probe).probs, blind.predict(probe).probs);  // step 0: exactly the blind model
+  VoxelTile scrambled = probe;
+  for (size_t i = 0; i < probe.num_voxels(); ++i) scrambled.features[i * probe.num_features() + hag] += float(i % 5);
+  EXPECT_EQ(h.predict(scrambled).probs, blind.predict(probe).probs);
+
+  // The trainer does the same on --init from a store: one step at a tiny learning rate.
+  TrainData ft_data;
+  ft_data.train_stores = {tmp.file("store.h5")};
+  ft_data.voxel = test::tiny_voxel_config();
+  ft_data.digest = "test";
+  TrainRequest ft;
+  ft.output = tmp.file("ft");
+  ft.init = pre.output + "/best";
+  cfg.blind_features = {"linearity"};
+  cfg.max_tiles_per_epoch = cfg.batch_size;
+  cfg.lr = 1e-7;
+  train(std::move(ft_data), cfg, ft);
+  Hierarchy tuned = Hierarchy::load(ft.output + "/last");
+  EXPECT_EQ(tuned.meta().norm.std[hag], plain.std[hag]);
+  EXPECT_EQ(tuned.meta().norm.std[lin], 0.0f);
+  const auto p0 = blind.predict(probe).probs, p1 = tuned.predict(probe).probs;
+  ASSERT_EQ(p0.size(), p1.size());
+  double worst = 0;
+  for (size_t i = 0; i < p0.size(); ++i) worst = std::max(worst, double(std::abs(p0[i] - p1[i])));
+  EXPECT_LT(worst, 1e-3) << "the fine-tuned model did not start from the blind one";
+  EXPECT_NE(tuned.predict(scrambled).probs, p1) << "the unblinded feature is not an input after a step";
 }
 
 TEST(Augment, QuarterTurnsComposeToIdentityAndKeepLabels) {
