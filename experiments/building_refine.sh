@@ -52,7 +52,7 @@ for v in "${extra[@]}"; do
 done
 
 echo "# $(date -u +%FT%TZ) checkpoint $CKPT ($(git log -1 --format=%h -- "$CKPT" 2>/dev/null || echo '?')), git $(git rev-parse --short HEAD)$(git diff --quiet HEAD -- infer || echo '+dirty')"
-echo "# load at start: $(uptime)"
+echo "# binaries $BIN; load at start: $(uptime)"
 [[ "${RESUME:-0}" == 1 ]] && echo "# RESUME=1: predictions already in $OUT from an interrupted run of the same binary are kept"
 for name in $NAMES; do echo "# variant $name: ${VAR[$name]}"; done
 # Units outer, variants inner (every finished unit has all its variants); small dense units first.
@@ -75,9 +75,12 @@ for u in $UNITS; do
   done
   echo "# $(date -u +%T) $u done" >&2
 done
-python3 - "$OUT" "$NAMES" "$UNITS" "$TRAINED_ON" <<'PY'
+FILES=""
+for u in $UNITS; do for f in ${UNIT[$u]}; do FILES+=" $(basename "$f")"; done; done
+python3 - "$OUT" "$NAMES" "$UNITS" "$TRAINED_ON" "$FILES" <<'PY'
 import json, os, re, sys
 out, names, units, trained = sys.argv[1], sys.argv[2].split(), sys.argv[3].split(), set(sys.argv[4].split())
+files = sys.argv[5].split()
 MIN = 2000
 def score(name, u):
     d = json.load(open(os.path.join(out, name, u + ".json")))
@@ -116,10 +119,8 @@ print("| variant | points | post-processing cpu s | refine cpu s | refine µs pe
 print("|---|---|---|---|---|---|---|---|")
 for n in names:
     pts = post = ref = tb = tt = tr = ts = 0
-    for fn in sorted(os.listdir(os.path.join(out, n))):
-        if not fn.endswith(".summary.txt"):
-            continue
-        s = open(os.path.join(out, n, fn)).read()
+    for fn in files:
+        s = open(os.path.join(out, n, fn + ".summary.txt")).read()
         pts += int(re.search(r"^points (\d+)", s, re.M).group(1))
         post += float(re.search(r"post-processing ([\d.]+)", s).group(1))
         ref += float(re.search(r"refine ([\d.]+),", s).group(1))
