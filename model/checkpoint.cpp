@@ -5,6 +5,7 @@
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cstdio>
@@ -79,6 +80,7 @@ void write_meta(const CheckpointMeta& m, const std::string& path) {
   e << YAML::EndMap;
   e << YAML::Key << "split_input" << YAML::Value << m.split_input;
   e << YAML::Key << "height_scale" << YAML::Value << m.height_scale;
+  e << YAML::Key << "voxel_scales" << YAML::Value << YAML::Flow << m.voxel_scales;
   e << YAML::Key << "stages_trained" << YAML::Value << YAML::Flow << m.stages_trained;
   e << YAML::Key << "data_digest" << YAML::Value << m.data_digest;
   e << YAML::Key << "git_revision" << YAML::Value << m.git_revision;
@@ -127,6 +129,9 @@ CheckpointMeta read_meta(const std::string& path) {
   if (m.split_input != "all" && m.split_input != "nonground")
     throw Error(path, "checkpoint split_input must be all or nonground");
   m.height_scale = get<double>(n, "height_scale", path);
+  m.voxel_scales = get_or<std::vector<double>>(n, "voxel_scales", {1.0});
+  if (m.voxel_scales.empty() || std::any_of(m.voxel_scales.begin(), m.voxel_scales.end(), [](double s) { return !(s > 0); }))
+    throw Error(path, "checkpoint voxel_scales must be a non-empty list of positive numbers");
   m.stages_trained = get_or<std::vector<std::string>>(n, "stages_trained", {});
   m.data_digest = get_or<std::string>(n, "data_digest", "unknown");
   m.git_revision = get_or<std::string>(n, "git_revision", "unknown");

@@ -23,6 +23,10 @@ struct CheckpointMeta {
   int format_version = 1;
   NetConfig ground_net, split_net;
   VoxelConfig voxel;                  // voxel size, tile size, halo, tile_z, z anchor of the training tiles
+  // Voxel sizes of the training tiles as multiples of voxel.voxel_size (sorted, 1 first): a checkpoint
+  // trained on stores prepared at 0.5, 1 and 2 m records {1, 2, 4}; inference at voxel.voxel_size times
+  // a scale inside [1, max] is then within what it saw (infer's density adaptation).
+  std::vector<double> voxel_scales{1.0};
   FeatureNorm norm;                   // features (names, order) and their normalisation
   ClassMap class_map;                 // ASPRS <-> class map the labels were made with
   std::string split_input = "all";    // S sees "all" voxels or only "nonground" ones (loss: non-ground only)

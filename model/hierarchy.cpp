@@ -1,6 +1,7 @@
 // Torch side of the model: modules (net.hpp), batch building, Hierarchy.
 #include "model/hierarchy.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <thread>
 
@@ -190,7 +191,9 @@ Batch make_batch(const std::vector<const VoxelTile*>& tiles, const CheckpointMet
     std::string where = "tile (" + std::to_string(t.tile_ix) + ", " + std::to_string(t.tile_iy) + ")";
     if (t.nx != b.nx || t.ny != b.ny) throw Error(where, "tiles of one batch must have the same nx, ny");
     if (t.nx <= 0 || t.ny <= 0) throw Error(where, "tile has no extent");
-    if (std::abs(t.voxel_size - meta.voxel.voxel_size) > 1e-6 * meta.voxel.voxel_size)
+    if (std::none_of(meta.voxel_scales.begin(), meta.voxel_scales.end(), [&](double s) {
+          return std::abs(t.voxel_size - s * meta.voxel.voxel_size) <= 1e-6 * s * meta.voxel.voxel_size;
+        }))
       throw Error(where, "voxel size " + std::to_string(t.voxel_size) + " differs from the model's " +
                              std::to_string(meta.voxel.voxel_size));
     if (!t.labels.empty() && t.labels.size() != t.num_voxels()) throw Error(where, "labels do not match voxels");

@@ -34,8 +34,10 @@ class StoreSource : public TileSource {
       readers_.push_back(std::make_unique<TileStoreReader>(p));
       const TileStoreReader& r = *readers_.back();
       const TileStoreMeta& m0 = readers_.front()->meta();
-      if (std::abs(r.meta().voxel.voxel_size - m0.voxel.voxel_size) > 1e-9 || r.meta().voxel.tile_z != m0.voxel.tile_z)
-        throw Error(p, "voxel config differs from " + paths.front());
+      // Voxel sizes may differ (multi-scale training, TrainData::voxel_scales); the grid may not.
+      const VoxelConfig &v = r.meta().voxel, &v0 = m0.voxel;
+      if (v.tile_xy != v0.tile_xy || v.halo != v0.halo || v.tile_z != v0.tile_z)
+        throw Error(p, "voxel grid (tile_xy, halo, tile_z) differs from " + paths.front());
       if (r.meta().feature_names != m0.feature_names) throw Error(p, "feature list differs from " + paths.front());
       for (size_t i = 0; i < r.size(); ++i) refs_.push_back({readers_.size() - 1, i});
     }

@@ -309,6 +309,10 @@ void open_model(Run& run, const TrainData& data) {
   if (std::abs(meta.voxel.voxel_size - data.voxel.voxel_size) > 1e-9)
     throw Error(run.req.init.empty() ? run.req.output : run.req.init,
                 "checkpoint voxel size differs from the training data's (" + std::to_string(data.voxel.voxel_size) + ")");
+  for (double s : data.voxel_scales)  // the checkpoint records every voxel size it has been trained on
+    if (std::none_of(meta.voxel_scales.begin(), meta.voxel_scales.end(), [&](double m) { return std::abs(m - s) < 1e-9; }))
+      meta.voxel_scales.push_back(s);
+  std::sort(meta.voxel_scales.begin(), meta.voxel_scales.end());
   VoxelTile probe;
   probe.feature_names = run.source->feature_names();
   meta.norm.columns_in(probe, "training data");  // every model feature present

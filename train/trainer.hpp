@@ -127,6 +127,7 @@ struct TrainData {
   std::vector<std::string> train_stores;
   std::vector<VoxelTile> train, val;
   VoxelConfig voxel;
+  std::vector<double> voxel_scales{1.0};  // voxel sizes of the stores / voxel.voxel_size (sorted, unique)
   ClassMap class_map;
   std::string digest = "unknown";  // of the training data
 };

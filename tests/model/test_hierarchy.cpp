@@ -113,6 +113,19 @@ TEST(Hierarchy, BadCheckpointsAndTilesAreClearErrors) {
   VoxelTile u = tiles[0];
   u.voxel_size = 1.0;
   EXPECT_THROW(h.predict(u), Error);
+  // A checkpoint trained on 1x and 2x voxel sizes accepts 2x tiles (and records its scales), not 3x.
+  {
+    CheckpointMeta m2 = h.meta();
+    m2.voxel_scales = {1.0, 2.0};
+    Hierarchy h2(m2, 3);
+    VoxelTile w = tiles[0];
+    w.voxel_size = 2 * m2.voxel.voxel_size;
+    EXPECT_EQ(h2.predict(w).labels.size(), w.num_voxels());
+    w.voxel_size = 3 * m2.voxel.voxel_size;
+    EXPECT_THROW(h2.predict(w), Error);
+    h2.save(tmp.file("ck2"));
+    EXPECT_EQ(read_meta(tmp.file("ck2/model.yaml")).voxel_scales, (std::vector<double>{1.0, 2.0}));
+  }
   // Empty tile: empty prediction.
   VoxelTile e = tiles[0];
   e.coords.clear();

@@ -5,6 +5,7 @@
 // RUN/best is the checkpoint to use for inference; see train/trainer.hpp.
 // Data-parallel: start N copies with RANK/WORLD_SIZE/MASTER_ADDR/MASTER_PORT
 // (torchrun) or under srun (SLURM_PROCID/SLURM_NTASKS); see train/distributed.hpp.
+#include <algorithm>
 #include <filesystem>
 
 #include "data/core/output_paths.hpp"
@@ -64,6 +65,15 @@ int main(int argc, char** argv) {
       data.voxel = first.meta().voxel;
       data.class_map = first.meta().class_map;
     }
+    // Stores prepared at other voxel sizes (multi-scale training): their sizes as multiples of the first's.
+    for (const auto& p : data_paths) {
+      double s = TileStoreReader(p).meta().voxel.voxel_size / data.voxel.voxel_size;
+      if (s < 1 - 1e-9) throw Error(p, "voxel size is below the first store's: give the finest store first");
+      bool known = false;
+      for (double k : data.voxel_scales) known = known || std::abs(k - s) < 1e-9;
+      if (!known) data.voxel_scales.push_back(s);
+    }
+    std::sort(data.voxel_scales.begin(), data.voxel_scales.end());
     for (const auto& p : val_paths) {
       if (dist.rank != 0) break;  // rank 0 alone validates
       std::vector<VoxelTile> tiles;

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Trains the shipped G/S checkpoint (models/default) with the cross-region recipe on ALL the shared
+# regions: experiments/cross_region.sh's fold "all" (holds out nothing; same stores, same
+# experiments/recipe.yaml, the same code path as every evaluated fold), with a larger budget, and
+# installs its last epoch (no selection on any tile) when INSTALL=1.
+#
+#   bash experiments/train_default.sh [OUT]     (default OUT = experiments/out/cross_region: the
+#                                               stores are shared with the cross-region folds)
+# Env: EPOCHS (default 36), TILES (default 160), INSTALL=1 to copy OUT/foldall/run/last to
+#      models/default; BIN, REAL, THREADS, COARSE as in cross_region.sh.
+# CPU seconds of the training: OUT/budget.tsv ("train foldall").
+set -euo pipefail
+cd "$(dirname "$0")/.."
+OUT=${1:-experiments/out/cross_region}
+EPOCHS=${EPOCHS:-36} TILES=${TILES:-160} FOLDS=all STEPS="prepare train" \
+  bash experiments/cross_region.sh "$OUT"
+if [[ "${INSTALL:-0}" == 1 ]]; then
+  src="$OUT/foldall/run/last"
+  rm -rf models/default.tmp && mkdir -p models/default.tmp
+  cp "$src/model.yaml" "$src/ground.pt" "$src/split.pt" models/default.tmp/
+  rm -rf models/default && mv models/default.tmp models/default
+  echo "installed $src as models/default"
+fi
