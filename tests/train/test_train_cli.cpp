@@ -42,3 +42,37 @@ TEST(TrainCli, TrainsFromHdf5StopsAndResumes) {
   EXPECT_NE(bad.err.find("missing.h5"), std::string::npos) << bad.err;
   EXPECT_FALSE(fs::exists(tmp.file("run2/best")));
 }
+
+TEST(TrainCli, StoresAtSeveralVoxelSizesTrainOneCheckpoint) {
+  // A store at the tiny grid's voxel size and one at twice it: one run, and the checkpoint records
+  // voxel_scales [1, 2]; a store finer than the first is refused, naming it.
+  test::TempDir tmp;
+  TileStoreMeta meta;
+  meta.voxel = test::tiny_voxel_config();
+  for (double s : {1.0, 2.0, 0.5}) {
+    TileStoreMeta m = meta;
+    m.voxel.voxel_size *= s;
+    TileStoreWriter w(tmp.file("s" + std::to_string(int(s * 2)) + ".h5"), m);
+    for (auto t : test::synth_tiles(2, 5)) {
+      t.voxel_size = m.voxel.voxel_size;
+      w.write(t);
+    }
+    w.close();
+  }
+  std::vector<std::string> common = {"--quiet", "--set", "epochs=1", "--set", "threads=1", "--set",
+                                     "ground_net.base_channels=4", "--set", "split_net.base_channels=4"};
+  std::vector<std::string> args = {"--data", tmp.file("s2.h5"), "--data", tmp.file("s4.h5"), "--output",
+                                   tmp.file("run")};
+  args.insert(args.end(), common.begin(), common.end());
+  auto r = test::run_binary("terraseg-train", args);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream y(tmp.file("run/last/model.yaml"));
+  std::string text((std::istreambuf_iterator<char>(y)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("voxel_scales: [1, 2]"), std::string::npos) << text;
+  std::vector<std::string> bad = {"--data", tmp.file("s2.h5"), "--data", tmp.file("s1.h5"), "--output",
+                                  tmp.file("run2")};
+  bad.insert(bad.end(), common.begin(), common.end());
+  auto b = test::run_binary("terraseg-train", bad);
+  EXPECT_NE(b.exit_code, 0);
+  EXPECT_NE(b.err.find("s1.h5"), std::string::npos) << b.err;
+}
