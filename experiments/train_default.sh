@@ -6,13 +6,13 @@
 #
 #   bash experiments/train_default.sh [OUT]     (default OUT = experiments/out/cross_region: the
 #                                               stores are shared with the cross-region folds)
-# Env: EPOCHS (default 36), TILES (default 160), INSTALL=1 to copy OUT/foldall/run/last to
+# Env: EPOCHS (default 48), TILES (default 240: the shipped model's budget), INSTALL=1 to copy OUT/foldall/run/last to
 #      models/default; BIN, REAL, THREADS, COARSE as in cross_region.sh.
 # CPU seconds of the training: OUT/budget.tsv ("train foldall").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-experiments/out/cross_region}
-EPOCHS=${EPOCHS:-36} TILES=${TILES:-160} FOLDS=all STEPS="prepare train" \
+EPOCHS=${EPOCHS:-48} TILES=${TILES:-240} FOLDS=all STEPS="prepare train" \
   bash experiments/cross_region.sh "$OUT"
 if [[ "${INSTALL:-0}" == 1 ]]; then
   src="$OUT/foldall/run/last"

@@ -89,17 +89,18 @@ class_map:
   # ASPRS code written for a point no step could label
   out_unlabelled: 1
 features:
-  names: [occupancy, count, z_rel, hag, z_tile, z_in_voxel, linearity, planarity, sphericity, verticality, roughness, depth, r, g, b, has_colour]
-  mean: [1, 0.442805558, 0.175198436, 0.339694142, 0.117469758, 0.494196981, 0.388154089, 0.475395203, 0.115012407, 0.25663802, 0.457594246, 0.233527422, 0.0919675529, 0.103225462, 0.0706721172, 0.229396448]
-  std: [0, 0.165831149, 0.125440627, 0.259111732, 0.127054751, 0.282747924, 0.239033237, 0.268392265, 0.147970423, 0.312526643, 0.359160393, 0.336976409, 0, 0, 0, 0]
+  names: [occupancy, count, z_rel, hag, z_tile, z_in_voxel, linearity, planarity, sphericity, verticality, roughness, depth, r, g, b, has_colour, multi_return, not_last_return, has_returns]
+  mean: [1, 0.454708785, 0.147904396, 0.337186068, 0.101573996, 0.492713869, 0.359771997, 0.436739534, 0.106318772, 0.273579806, 0.451759875, 0.225739703, 0.180337787, 0.201973021, 0.142589331, 0.441234827, 0.280279219, 0.186027288, 0.603319883]
+  std: [0, 0.150476709, 0.126153916, 0.271306783, 0.12431331, 0.276959717, 0.257205963, 0.284750581, 0.155936018, 0.339511544, 0.39163512, 0.341672212, 0, 0, 0, 0, 0, 0, 0]
 split_input: all
 height_scale: 10
+voxel_scales: [1, 2, 4]
 stages_trained: [ground, split]
-data_digest: fnv1a64:f2e40ecf5f4f43d0
-git_revision: 32c7bd0116a818caac009b3040f38e16cf6f10fa
-created_utc: 2026-12-12T17:58:45Z
-command: /tmp/s2/bin/terraseg-train --data /tmp/s2/pre/train_dense_mnx_bat.h5 --data /tmp/s2/pre/train_dense_mnx_bridge.h5 --data /tmp/s2/pre/train_dense_mnx_crop_1.h5 --data /tmp/s2/pre/train_dense_mnx_crop_2.h5 --data /tmp/s2/pre/train_montpellier.h5 --data /tmp/s2/pre/train_stbarth.h5 --data /tmp/s2/pre/train_synth_air.h5 --data /tmp/s2/pre/train_synth_uav.h5 --val /tmp/s2/pre/val_montpellier_77055_627760.h5 --output /tmp/s2/pre/run --config experiments/pretrain.yaml --set threads=1
+data_digest: fnv1a64:b5f98441c4339b98
+git_revision: cf3a3707de2a1a0cf2431863280da6fc861728e4
+created_utc: 2026-12-18T07:27:13Z
+command: build/bin/terraseg-train --data experiments/out/cross_region/stores/montpellier5.h5 --data experiments/out/cross_region/stores/fr_bat.h5 --data experiments/out/cross_region/stores/fr_centre.h5 --data experiments/out/cross_region/stores/fr_bridge.h5 --data experiments/out/cross_region/stores/toronto.h5 --data experiments/out/cross_region/stores/stbarth.h5 --data experiments/out/cross_region/stores/delft.h5 --data experiments/out/cross_region/stores/rgb_sample_c.h5 --data experiments/out/cross_region/stores/rgb_lidarprod.h5 --data experiments/out/cross_region/stores/sparse_west.h5 --data experiments/out/cross_region/stores/savoie.h5 --data experiments/out/cross_region/stores/corsica.h5 --data experiments/out/cross_region/stores/pyrenees.h5 --data experiments/out/cross_region/stores/warsaw.h5 --data experiments/out/cross_region/stores/synth_air.h5 --data experiments/out/cross_region/stores/synth_uav.h5 --data experiments/out/cross_region/stores/montpellier5_v1.0.h5 --data experiments/out/cross_region/stores/montpellier5_v2.0.h5 --data experiments/out/cross_region/stores/fr_bat_v1.0.h5 --data experiments/out/cross_region/stores/fr_bat_v2.0.h5 --data experiments/out/cross_region/stores/fr_centre_v1.0.h5 --data experiments/out/cross_region/stores/fr_centre_v2.0.h5 --data experiments/out/cross_region/stores/fr_bridge_v1.0.h5 --data experiments/out/cross_region/stores/fr_bridge_v2.0.h5 --data experiments/out/cross_region/stores/toronto_v1.0.h5 --data experiments/out/cross_region/stores/toronto_v2.0.h5 --data experiments/out/cross_region/stores/stbarth_v1.0.h5 --data experiments/out/cross_region/stores/stbarth_v2.0.h5 --data experiments/out/cross_region/stores/delft_v1.0.h5 --data experiments/out/cross_region/stores/delft_v2.0.h5 --data experiments/out/cross_region/stores/rgb_sample_c_v1.0.h5 --data experiments/out/cross_region/stores/rgb_sample_c_v2.0.h5 --data experiments/out/cross_region/stores/rgb_lidarprod_v1.0.h5 --data experiments/out/cross_region/stores/rgb_lidarprod_v2.0.h5 --data experiments/out/cross_region/stores/sparse_west_v1.0.h5 --data experiments/out/cross_region/stores/sparse_west_v2.0.h5 --data experiments/out/cross_region/stores/savoie_v1.0.h5 --data experiments/out/cross_region/stores/savoie_v2.0.h5 --data experiments/out/cross_region/stores/corsica_v1.0.h5 --data experiments/out/cross_region/stores/corsica_v2.0.h5 --data experiments/out/cross_region/stores/pyrenees_v1.0.h5 --data experiments/out/cross_region/stores/pyrenees_v2.0.h5 --data experiments/out/cross_region/stores/warsaw_v1.0.h5 --data experiments/out/cross_region/stores/warsaw_v2.0.h5 --data experiments/out/cross_region/stores/synth_air_v1.0.h5 --data experiments/out/cross_region/stores/synth_air_v2.0.h5 --data experiments/out/cross_region/stores/synth_uav_v1.0.h5 --data experiments/out/cross_region/stores/synth_uav_v2.0.h5 --output experiments/out/cross_region/foldall/run --config experiments/recipe.yaml --set epochs=48 --set max_tiles_per_epoch=240 --set threads=1 --quiet
 epoch: 48
-val_weighted_f1: 0.93065794357334031
-val_f1: [0.95925769717418818, 0.92406007720504746, 0.9057948632659365]
-val_iou: [0.9217053006970336, 0.85883984563434634, 0.82781083076388584]
+val_weighted_f1: -1
+val_f1: []
+val_iou: []
