@@ -28,7 +28,8 @@
 #                      NOT touch RESULTS.md unless --write-results is given
 #   --only PARTS       comma list of split,table1,table2,table3,fusion,results
 #   --checkpoint DIR   pre-trained checkpoint (default: $TERRASEG_PRETRAINED, else
-#                      models/default, else experiments/out/pretrain/run/best)
+#                      models/dense_pretrained, else models/default, else
+#                      experiments/out/pretrain/run/best)
 #   --pretrain         run experiments/pretrain.sh first (the model engineer's
 #                      script; slow) and use its checkpoint
 #   --out DIR          output folder
@@ -198,14 +199,16 @@ resolve_checkpoint() {
     CKPT="$ROOT/experiments/out/pretrain/run/best"
   fi
   if [ -z "$CKPT" ]; then
-    # The shipped default first (anyone re-running has it, and its digest is
-    # recorded), then a local pre-training run.
-    for c in "$ROOT/models/default" "$ROOT/experiments/out/pretrain/run/best"; do
+    # The study's dense pre-trained checkpoint (models/dense_pretrained: the
+    # 2026-12-12 default, experiments/pretrain.sh; models/default has seen the
+    # sparse fine-tuning half since 2026-12-18), then the shipped default, then
+    # a local pre-training run.
+    for c in "$ROOT/models/dense_pretrained" "$ROOT/models/default" "$ROOT/experiments/out/pretrain/run/best"; do
       if [ -f "$c/model.yaml" ]; then CKPT="$c"; break; fi
     done
   fi
   if [ -z "$CKPT" ] || [ ! -f "$CKPT/model.yaml" ]; then
-    echo "no pre-trained checkpoint: neither models/default nor experiments/out/pretrain/run/best holds a model.yaml (run experiments/pretrain.sh, or pass --checkpoint DIR)"
+    echo "no pre-trained checkpoint: none of models/dense_pretrained, models/default, experiments/out/pretrain/run/best holds a model.yaml (run experiments/pretrain.sh, or pass --checkpoint DIR)"
     return 1
   fi
   # Table 1 is only meaningful for a model that never saw the sparse data.
