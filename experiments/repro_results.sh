@@ -35,8 +35,12 @@ env_get() { grep -m1 "^$1=" "$OUT/run.env" 2>/dev/null | cut -d= -f2-; }
 status() { cat "$OUT/status/$1" 2>/dev/null || echo "not run"; }
 secs() { [ -f "$1" ] && awk '{printf "%.0f s (%.1f min)", $1, $1/60}' "$1" || echo "n/a"; }
 # value CLASS KEY eval.json -> number with 3 decimals
+# (parsed as JSON: terraseg-eval writes the averages over several lines)
 value() {
-  grep -m1 "\"$1\": {" "$3" 2>/dev/null | sed -n "s/.*\"$2\": \([-0-9.e+]*\).*/\1/p" | awk '{printf "%.3f", $1}'
+  python3 -c 'import json, sys
+d = json.load(open(sys.argv[3]))
+e = d["classes"].get(sys.argv[1]) or d.get(sys.argv[1])
+print("%.3f" % e[sys.argv[2]])' "$1" "$2" "$3" 2>/dev/null
 }
 f1row() {  # f1row LABEL eval.json -> | label | ground F1 | building F1 | tree F1 | weighted F1 | building IoU | tree IoU |
   local j="$2"
