@@ -1,6 +1,7 @@
 // Torch side of the model: modules (net.hpp), batch building, Hierarchy.
 #include "model/hierarchy.hpp"
 
+#include <algorithm>
 #include <filesystem>
 #include <thread>
 
@@ -213,6 +214,18 @@ torch::Tensor SegNetImpl::forward(const Batch& b) {
   return h2(hdrop(torch::relu(h1(hin))));
 }
 
+void SegNetImpl::zero_feature_inputs(const std::vector<int64_t>& cols) {
+  if (cols.empty()) return;
+  torch::NoGradGuard no_grad;
+  auto idx = torch::tensor(cols, torch::kLong);
+  if (cfg.arch == "pillar2d") {
+    p1->weight.index_fill_(1, idx, 0.0);
+  } else {
+    unet->enc.front()->c3a->weight.index_fill_(1, idx, 0.0);
+    h1->weight.index_fill_(1, idx, 0.0);
+  }
+}
+
 // ---------------------------------------------------------------- batches
 Batch make_batch(const std::vector<const VoxelTile*>& tiles, const CheckpointMeta& meta,
                  const std::vector<std::vector<uint8_t>>* masks) {
@@ -236,7 +249,9 @@ Batch make_batch(const std::vector<const VoxelTile*>& tiles, const CheckpointMet
     std::string where = "tile (" + std::to_string(t.tile_ix) + ", " + std::to_string(t.tile_iy) + ")";
     if (t.nx != b.nx || t.ny != b.ny) throw Error(where, "tiles of one batch must have the same nx, ny");
     if (t.nx <= 0 || t.ny <= 0) throw Error(where, "tile has no extent");
-    if (std::abs(t.voxel_size - meta.voxel.voxel_size) > 1e-6 * meta.voxel.voxel_size)
+    if (std::none_of(meta.voxel_scales.begin(), meta.voxel_scales.end(), [&](double s) {
+          return std::abs(t.voxel_size - s * meta.voxel.voxel_size) <= 1e-6 * s * meta.voxel.voxel_size;
+        }))
       throw Error(where, "voxel size " + std::to_string(t.voxel_size) + " differs from the model's " +
                              std::to_string(meta.voxel.voxel_size));
     if (!t.labels.empty() && t.labels.size() != t.num_voxels()) throw Error(where, "labels do not match voxels");
@@ -340,6 +355,16 @@ size_t Hierarchy::num_parameters() const {
   for (const auto& p : impl_->ground->parameters()) n += static_cast<size_t>(p.numel());
   for (const auto& p : impl_->split->parameters()) n += static_cast<size_t>(p.numel());
   return n;
+}
+
+void Hierarchy::zero_feature_inputs(const std::vector<size_t>& features) {
+  std::vector<int64_t> cols;
+  for (size_t j : features) {
+    if (j >= impl_->meta.norm.size()) throw Error("model", "feature index " + std::to_string(j) + " out of range");
+    cols.push_back(static_cast<int64_t>(j));
+  }
+  impl_->ground->zero_feature_inputs(cols);
+  impl_->split->zero_feature_inputs(cols);
 }
 
 TilePrediction Hierarchy::predict(const VoxelTile& tile) const {

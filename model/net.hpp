@@ -68,6 +68,9 @@ struct SegNetImpl : torch::nn::Module {
   torch::Tensor forward(const Batch& b);
   // Eval mode, pillar2d: the per-voxel head input, stem and zout on the occupied columns only.
   torch::Tensor forward_sparse(const Batch& b, const torch::Tensor& h, const torch::Tensor& zb);
+  // Zeroes the first-layer weights that read input feature columns `cols` (p1 for pillar2d; the
+  // first 3D convolution and the head for unet3d): the output no longer depends on those features.
+  void zero_feature_inputs(const std::vector<int64_t>& cols);
   NetConfig cfg;
   int in_features, tile_z, nzb = 1, zc = 1;
   // pillar2d
