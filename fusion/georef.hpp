@@ -31,6 +31,21 @@ struct GeorefConfig {
 
 // PROJ's text for a CRS: "EPSG:<code>" when known, else its WKT; "" when none.
 std::string crs_definition(const Crs& crs);
+// PROJ's text for a CRS with its heights: "EPSG:<h>+<v>" for a compound CRS
+// with codes, the WKT of a compound CRS without, the horizontal CRS promoted
+// to 3D for ellipsoidal heights; "" when the CRS names no usable vertical part.
+std::string crs_definition_3d(const Crs& crs);
+
+// How one input is brought into the target CRS: 3D (heights transformed
+// between vertical datums, e.g. WGS 84 ellipsoidal -> EGM96) when both CRSs
+// name a vertical datum and the two differ; else 2D, heights unchanged, and
+// `note` says why. from/to are "" when either input has no CRS (identity).
+struct GeorefPlan {
+  std::string from, to;
+  bool vertical = false;
+  std::string note;
+};
+GeorefPlan plan_georef(const Crs& from, const Crs& to);
 
 // A PROJ transformation between two CRSs (identity when they are the same or
 // when either is missing). Safe to call from several threads (calls are serialised).
@@ -43,6 +58,8 @@ class Georef {
   Georef& operator=(const Georef&) = delete;
 
   bool identity() const { return pj_ == nullptr; }
+  // True when the transformation relates heights (both CRSs 3D or compound).
+  bool vertical() const { return vertical_; }
   // Transforms world coordinates in place; throws when a result is not finite.
   void transform(std::vector<Eigen::Vector3d>& pts) const;
   Eigen::Vector3d transform(const Eigen::Vector3d& p) const;
@@ -52,10 +69,12 @@ class Georef {
   void* ctx_ = nullptr;  // PJ_CONTEXT*
   void* pj_ = nullptr;   // PJ*
   std::string where_, description_;
+  bool vertical_ = false;
   mutable std::mutex mutex_;
 };
 
-// Builds a Crs for a definition ("EPSG:2154" or WKT), filling wkt/epsg/name via PROJ.
+// Builds a Crs for a definition ("EPSG:2154", "EPSG:2154+5720" or WKT), filling
+// wkt/epsg/name, the vertical part and the geographic flag via PROJ.
 Crs crs_from_definition(const std::string& def, const std::string& where);
 
 }  // namespace terraseg::fusion

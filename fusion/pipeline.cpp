@@ -4,11 +4,13 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <cmath>
 #include <sstream>
 
 #include "data/core/error.hpp"
+#include "data/io/crs.hpp"
 #include "data/io/io.hpp"
 #include "data/core/log.hpp"
 #include "fusion/heatmap.hpp"
@@ -68,6 +70,7 @@ std::vector<size_t> ground_indices(const PointCloud& c, const GroundConfig& g, c
   bool filtered = false;
   if (g.source == "filter" || (g.source == "auto" && idx.size() < g.min_points)) {
     idx.clear();
+    las::require_metric_crs(c.crs, name, "the ground filter of terraseg-fuse");
     std::vector<Eigen::Vector3f> pts(c.size());
     const float sxy = float(c.xy_metres_per_unit()), sz = float(c.z_metres_per_unit());
     for (size_t i = 0; i < c.size(); ++i) pts[i] = Eigen::Vector3f(c.xyz[i].x() * sxy, c.xyz[i].y() * sxy, c.xyz[i].z() * sz);
@@ -153,22 +156,54 @@ void close_stage(Work& w, StageRecord& s, const Eigen::Matrix4d& total, Clock::t
   s.seconds = since(t0);
 }
 
+// z after - z before of the georeference (the vertical datum shift), over a sample of the UAV.
+void vertical_shift_stats(const std::vector<Eigen::Vector3d>& before, const std::vector<Eigen::Vector3d>& after,
+                          VerticalShift& v) {
+  const size_t step = std::max<size_t>(1, before.size() / 5000);
+  double sum = 0, lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  size_t n = 0;
+  for (size_t i = 0; i < before.size(); i += step, ++n) {
+    const double dz = after[i].z() - before[i].z();
+    sum += dz;
+    lo = std::min(lo, dz);
+    hi = std::max(hi, dz);
+  }
+  if (n == 0) return;
+  v.mean = sum / double(n);
+  v.min = lo;
+  v.max = hi;
+  log::info("vertical datum shift applied to the UAV: mean " + std::to_string(v.mean) + " m (" + std::to_string(v.min) +
+            " .. " + std::to_string(v.max) + ")");
+}
+
 // Georeference both inputs into the target CRS, choose the local frame, check the overlap.
 void georeference(const PointCloud& uav, const PointCloud& city, Work& w) {
   const FuseConfig& cfg = w.cfg;
   FusionResult& r = w.r;
-  std::string target_def = cfg.georef.target_crs.empty() ? crs_definition(city.crs) : cfg.georef.target_crs;
   r.target_crs = cfg.georef.target_crs.empty() ? city.crs : crs_from_definition(cfg.georef.target_crs, "georef.target_crs");
-  std::string uav_def = crs_definition(uav.crs), city_def = crs_definition(city.crs);
-  if (uav_def.empty())
+  r.uav_crs = uav.crs;
+  r.city_crs = city.crs;
+  if (r.target_crs.geographic)
+    throw Error(cfg.georef.target_crs.empty() ? w.city_name : std::string("georef.target_crs"),
+                "the target CRS " + describe(r.target_crs) +
+                    " is geographic (degrees) and terraseg-fuse works in metres; set georef.target_crs to a projected CRS "
+                    "(e.g. the UTM zone of the data)");
+  if (crs_definition(uav.crs).empty())
     log::info(w.uav_name + ": no CRS; taken to be in the target frame shifted by georef.uav_offset");
-  if (city_def.empty() && !cfg.georef.target_crs.empty())
+  if (crs_definition(city.crs).empty() && !cfg.georef.target_crs.empty())
     log::info(w.city_name + ": no CRS; taken to be in the target frame shifted by georef.city_offset");
-  r.uav_crs_def = uav_def.empty() || target_def.empty() ? std::string() : uav_def;
-  r.target_crs_def = target_def;
-  r.georef = std::make_shared<Georef>(r.uav_crs_def, target_def, w.uav_name + " -> target CRS");
-  Georef city_georef(city_def.empty() || target_def.empty() ? std::string() : city_def, target_def,
-                     w.city_name + " -> target CRS");
+  for (const Crs* c : {&uav.crs, &city.crs})
+    if (c->user_defined && crs_definition(*c).empty())
+      log::warn((c == &uav.crs ? w.uav_name : w.city_name) + ": user-defined GeoTIFF CRS " + describe(*c) +
+                " has no EPSG code and no WKT that PROJ could use; taken to be in the target frame (offsets apply)");
+  const GeorefPlan up = plan_georef(uav.crs, r.target_crs), cp = plan_georef(city.crs, r.target_crs);
+  r.uav_crs_def = up.from;
+  r.target_crs_def = up.from.empty() ? crs_definition(r.target_crs) : up.to;
+  r.georef = std::make_shared<Georef>(up.from, up.to, w.uav_name + " -> target CRS");
+  r.vertical.applied = up.vertical;
+  r.vertical.note = up.note;
+  log::info(w.uav_name + ": " + up.note);
+  Georef city_georef(cp.from, cp.to, w.city_name + " -> target CRS");
   r.georef_description = r.georef->description();
   r.uav_offset = Eigen::Vector3d(cfg.georef.uav_offset[0], cfg.georef.uav_offset[1], cfg.georef.uav_offset[2]);
   const Eigen::Vector3d city_offset(cfg.georef.city_offset[0], cfg.georef.city_offset[1], cfg.georef.city_offset[2]);
@@ -176,6 +211,7 @@ void georeference(const PointCloud& uav, const PointCloud& city, Work& w) {
   w.uav_raw = world_points(uav);
   w.U = w.uav_raw;
   r.georef->transform(w.U);
+  if (r.vertical.applied) vertical_shift_stats(w.uav_raw, w.U, r.vertical);
   for (auto& p : w.U) p += r.uav_offset;
   w.C = world_points(city);
   city_georef.transform(w.C);
@@ -516,8 +552,8 @@ PointCloud merged_cloud(const PointCloud& city, const PointCloud& uav_corrected,
                         const FuseConfig& cfg, MergeStats* stats) {
   // City in the target frame (local to r.origin).
   std::vector<Eigen::Vector3d> cw = world_points(city);
-  Georef g(crs_definition(city.crs).empty() || crs_definition(r.target_crs).empty() ? std::string() : crs_definition(city.crs),
-           crs_definition(r.target_crs), "city -> target CRS");
+  const GeorefPlan cp = plan_georef(city.crs, r.target_crs);
+  Georef g(cp.from, cp.to, "city -> target CRS");
   g.transform(cw);
   const Eigen::Vector3d off(cfg.georef.city_offset[0], cfg.georef.city_offset[1], cfg.georef.city_offset[2]);
   for (auto& p : cw) p += off - r.origin;

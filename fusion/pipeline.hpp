@@ -116,8 +116,17 @@ struct StageRecord {
   std::vector<GroundDiff> cells;     // the per-cell ground differences behind `seam` (local frame)
 };
 
+// The heights of the UAV brought into the target's vertical datum (georef.hpp plan_georef).
+struct VerticalShift {
+  bool applied = false;        // the georeference transformed heights (3D)
+  std::string note;            // what was done, or why heights were left unchanged
+  double min = 0, mean = 0, max = 0;  // z after - z before over the UAV points (metres; 0 when not applied)
+};
+
 struct FusionResult {
   Crs target_crs;
+  Crs uav_crs, city_crs;                     // as read (reports print both parts)
+  VerticalShift vertical;                    // UAV heights into the target's vertical datum
   std::string georef_description;
   std::string uav_crs_def, target_crs_def;   // PROJ definitions the georef was built from ("" = none)
   std::shared_ptr<Georef> georef;            // UAV CRS -> target CRS (identity when none/same)

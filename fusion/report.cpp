@@ -5,6 +5,7 @@
 
 #include "data/core/atomic_file.hpp"
 #include "data/core/error.hpp"
+#include "data/core/json.hpp"
 
 namespace terraseg::fusion {
 
@@ -96,8 +97,15 @@ Json report_document(const FusionResult& r, const ReportExtras& e) {
                      {"uav_ground_points", r.uav_ground_points},
                      {"city_ground_points_near_uav", r.city_ground_points}};
   o["outputs"] = Json{{"fused", e.output_path}, {"uav_out", e.uav_out_path}};
-  o["target_crs"] = Json{{"epsg", r.target_crs.epsg}, {"name", r.target_crs.name}};
+  o["target_crs"] = crs_json(r.target_crs);
+  o["uav_crs"] = crs_json(r.uav_crs);
+  o["city_crs"] = crs_json(r.city_crs);
   o["georeference"] = r.georef_description;
+  o["vertical_datum"] = Json{{"applied", r.vertical.applied},
+                             {"note", r.vertical.note},
+                             {"shift_mean", r.vertical.mean},
+                             {"shift_min", r.vertical.min},
+                             {"shift_max", r.vertical.max}};
   o["uav_offset"] = vec(r.uav_offset);
   o["local_origin"] = vec(r.origin);
   o["seam_gap_definition"] = "|median(UAV ground z) - city ground plane height| per cell of " + std::to_string(r.cell) +

@@ -12,6 +12,7 @@
 #include <numeric>
 
 #include "data/core/error.hpp"
+#include "data/io/crs.hpp"
 #include "data/io/io.hpp"
 #include "infer/tile_planner.hpp"
 
@@ -56,6 +57,7 @@ CatalogFile index_file(const std::string& path, Crs& crs) {
   auto reader = open_reader(path);
   const CloudHeader& h = reader->header();
   if (h.point_count == 0) throw Error(path, "no points");
+  las::require_metric_crs(h.crs, path, "terraseg-infer");
   if (!h.bounds_valid) throw Error(path, "no extent in the header (catalogs need LAS files, or PLY with bounds)");
   crs = h.crs;
   const double mxy = metres_per_unit(h.crs.horizontal_units), mz = metres_per_unit(h.crs.vertical_units);

@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "data/core/error.hpp"
+#include "data/io/crs.hpp"
 #include "data/io/io.hpp"
 #include "data/core/log.hpp"
 #include "data/tiles/voxel.hpp"
@@ -407,6 +408,7 @@ InferReport run_inference(const std::string& input, const std::string& output, c
   const auto t_start = clk::now();
   InferReport rep;
   auto reader = open_reader(input);
+  las::require_metric_crs(reader->header().crs, input, "terraseg-infer");
   const RunPlan plan = plan_run(input, *reader, model, cfg, scope, rep);
   RunScratch tmp(cfg.temp_dir);
   {

@@ -50,7 +50,7 @@ THIRD_PARTY = {
     "model": ["Eigen/", "yaml-cpp/", "terraseg_git_revision.hpp"] + TORCH,
     "train": ["Eigen/", "yaml-cpp/", "png.h", "omp.h"] + TORCH,
     "infer": ["Eigen/", "omp.h", "nlohmann/"] + TORCH,
-    "fusion": ["Eigen/", "pcl/", "proj.h", "png.h", "yaml-cpp/", "nanoflann.hpp", "omp.h", "nlohmann/"],
+    "fusion": ["Eigen/", "pcl/", "proj.h", "proj_experimental.h", "png.h", "yaml-cpp/", "nanoflann.hpp", "omp.h", "nlohmann/"],
 }
 MAIN_EXTRA = ["data/cli/", "data/mesh/mesh_sample.hpp"]
 MAIN_THIRD_PARTY = ["CLI/"]

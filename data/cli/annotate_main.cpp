@@ -10,6 +10,7 @@
 #include "data/core/output_paths.hpp"
 #include "data/label/annotate.hpp"
 #include "data/cli/cli_util.hpp"
+#include "data/io/crs.hpp"
 #include "data/io/io.hpp"
 #include "data/mesh/mesh_sample.hpp"
 
@@ -39,6 +40,7 @@ int main(int argc, char** argv) {
     if (from_cls) cfg.ground.source = "classification";
     auto t0 = std::chrono::steady_clock::now();
     PointCloud cloud = read_cloud(in);
+    las::require_metric_crs(cloud.crs, in, "terraseg-annotate");
     if (cloud.empty()) throw Error(in, "has no points");
     log::info("annotate: " + std::to_string(cloud.size()) + " points from " + in);
     AnnotateResult r;

@@ -8,6 +8,7 @@
 #include <iterator>
 #include <map>
 
+#include "data/core/error.hpp"
 #include "data/io/bytes.hpp"
 
 namespace terraseg::las {
@@ -471,6 +472,12 @@ std::vector<LasVlr> geotiff_vlrs(const Crs& crs) {
   rec(34736, crs.geotiff_doubles, "GeoDoubleParamsTag");
   rec(34737, crs.geotiff_ascii, "GeoAsciiParamsTag");
   return out;
+}
+
+void require_metric_crs(const Crs& crs, const std::string& path, const std::string& tool) {
+  if (!crs.geographic) return;
+  throw Error(path, "the CRS " + describe(crs) + " is geographic (longitude/latitude degrees) and " + tool +
+                        " works in metres; reproject the file to a projected CRS first (e.g. its UTM zone)");
 }
 
 }  // namespace terraseg::las

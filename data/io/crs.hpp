@@ -23,6 +23,9 @@ Crs crs_from_vlrs(const std::vector<LasVlr>& vlrs, uint16_t global_encoding);
 // The GeoTIFF records (34735/34736/34737) of a CRS read from GeoTIFF keys, for
 // writers that have no WKT to write; empty when the CRS kept no keys.
 std::vector<LasVlr> geotiff_vlrs(const Crs& crs);
+// Throws Error(path, ...) when `crs` is geographic (longitude/latitude
+// degrees): `tool` works in metres and says so in one line.
+void require_metric_crs(const Crs& crs, const std::string& path, const std::string& tool);
 // Linear unit of well-known feet-based EPSG codes (state plane ft etc.);
 // LinearUnit::unknown when the code is not in the table.
 LinearUnit unit_of_epsg(int epsg);

@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "data/core/error.hpp"
+#include "data/io/crs.hpp"
 #include "data/io/io.hpp"
 #include "data/core/log.hpp"
 #include "data/tiles/tiles_h5.hpp"
@@ -75,6 +76,7 @@ class Scene {
       FileInfo& fi = files_[f];
       auto reader = open_reader(fi.path);
       const CloudHeader& h = reader->header();
+      las::require_metric_crs(h.crs, fi.path, "terraseg-prepare");
       if (f == 0) crs_ = h.crs;
       fi.mx = metres_per_unit(h.crs.horizontal_units);
       fi.mz = metres_per_unit(h.crs.vertical_units);

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <random>
 
@@ -626,4 +628,119 @@ TEST(Pipeline, ReprojectsUavFromAnotherCrs) {
   double s = 0;
   for (size_t i = 0; i < p.truth.size(); ++i) s += (uc.world(i) - (l93 + p.truth[i])).squaredNorm();
   EXPECT_LT(std::sqrt(s / double(p.truth.size())), 0.08);
+}
+
+// ---------------------------------------------------------------- vertical datums (issue 18, Deliver 1)
+namespace {
+
+// UTM 31N with heights above the WGS 84 ellipsoid, as a UAV file says it (GeoTIFF
+// ProjectedCSType 32631 + VerticalCSType 5030, or a 3D WKT).
+Crs utm31_ellipsoidal() {
+  Crs c = crs_from_definition("EPSG:32631", "test");
+  c.ellipsoidal_heights = true;
+  c.vertical_name = "ellipsoidal height";
+  return c;
+}
+
+// The pair with the city in EGM96 heights and the UAV in ellipsoidal heights:
+// each UAV point lifted by the geoid undulation PROJ gives there (h = H + N).
+Pair ellipsoidal_pair(const Eigen::Matrix4d& D) {
+  Pair p = make_pair(D, 0.3);
+  p.city.crs = crs_from_definition("EPSG:32631+5773", "test");
+  p.uav.crs = utm31_ellipsoidal();
+  Georef to_ellipsoid("EPSG:32631+5773", crs_definition_3d(p.uav.crs), "test");
+  std::vector<Eigen::Vector3d> w(p.uav.size());
+  for (size_t i = 0; i < w.size(); ++i) w[i] = p.uav.world(i);
+  to_ellipsoid.transform(w);
+  for (size_t i = 0; i < w.size(); ++i) p.uav.xyz[i] = (w[i] - p.uav.origin).cast<float>();
+  return p;
+}
+
+// A PROJ data folder with proj.db only (the grids hidden); "" when proj.db is not found.
+std::string proj_db_only(const test::TempDir& t) {
+  for (const char* dir : {"/usr/share/proj", "/usr/local/share/proj"}) {
+    std::ifstream in(std::string(dir) + "/proj.db", std::ios::binary);
+    if (!in) continue;
+    std::ofstream out(t.file("proj.db"), std::ios::binary);
+    out << in.rdbuf();
+    return t.path();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Georef, EllipsoidalHeightsToEgm96WithTheGeoidGrid) {
+  const GeorefPlan plan = plan_georef(utm31_ellipsoidal(), crs_from_definition("EPSG:32631+5773", "test"));
+  ASSERT_TRUE(plan.vertical) << plan.note;
+  Georef g(plan.from, plan.to, "test");
+  ASSERT_TRUE(g.vertical());
+  // Near Montpellier (43.6 N, 3.9 E) the EGM96 geoid lies ~50 m above the WGS 84 ellipsoid.
+  const Eigen::Vector3d p = g.transform(Eigen::Vector3d(574000, 4830000, 100));
+  EXPECT_NEAR(p.x(), 574000, 1e-3);
+  EXPECT_GT(100 - p.z(), 45.0);
+  EXPECT_LT(100 - p.z(), 55.0);
+  // Same vertical datum, or one side without one: heights unchanged (2D).
+  EXPECT_FALSE(plan_georef(crs_from_definition("EPSG:32631", "test"), crs_from_definition("EPSG:32631+5773", "test")).vertical);
+  EXPECT_FALSE(plan_georef(crs_from_definition("EPSG:2154+5773", "test"), crs_from_definition("EPSG:32631+5773", "test")).vertical);
+}
+
+TEST(Pipeline, UavEllipsoidalHeightsOntoEgm96City) {
+  const Eigen::Matrix4d D = rigid(0.5, Eigen::Vector3d(0.6, -0.4, 0.3));
+  Pair same = make_pair(D, 0.3);
+  same.city.crs = crs_from_definition("EPSG:32631+5773", "test");
+  same.uav.crs = same.city.crs;
+  FusionResult r0 = fuse(same.uav, same.city, fast_config());
+  EXPECT_FALSE(r0.vertical.applied) << r0.vertical.note;
+
+  Pair p = ellipsoidal_pair(D);
+  FusionResult r = fuse(p.uav, p.city, fast_config());
+  ASSERT_TRUE(r.vertical.applied) << r.vertical.note;
+  EXPECT_LT(r.vertical.mean, -40.0);  // the geoid undulation at 45 N 3 E, taken off the UAV heights
+  EXPECT_GT(r.vertical.mean, -60.0);
+  PointCloud uc = corrected_uav(p.uav, r);
+  EXPECT_EQ(uc.crs.vertical_epsg, 5773);
+  EXPECT_LT(rmse_vs_truth(p, uc), 0.08);
+  // The seam closes as in the same-datum case.
+  const double s0 = r0.stages.back().seam.p95, s1 = r.stages.back().seam.p95;
+  EXPECT_LT(s1, 0.10);
+  EXPECT_LT(std::abs(s1 - s0), 0.02) << "same datum " << s0 << ", ellipsoidal -> EGM96 " << s1;
+  std::printf("seam p95: same datum %.4f m, ellipsoidal -> EGM96 %.4f m; shift mean %.3f m (%.3f .. %.3f); RMSE %.4f m\n", s0,
+              s1, r.vertical.mean, r.vertical.min, r.vertical.max, rmse_vs_truth(p, uc));
+  const Json rep = report_document(r, ReportExtras());
+  EXPECT_TRUE(rep.at("vertical_datum").at("applied").get<bool>());
+  EXPECT_NEAR(rep.at("vertical_datum").at("shift_mean").get<double>(), r.vertical.mean, 1e-9);
+  EXPECT_EQ(rep.at("target_crs").at("vertical").at("epsg").get<int>(), 5773);
+}
+
+TEST(BadPairs, MissingGeoidGridIsNamed) {
+  test::TempDir t;
+  const std::string dir = proj_db_only(t);
+  if (dir.empty()) GTEST_SKIP() << "proj.db not found";
+  Pair p = ellipsoidal_pair(rigid(0.5, Eigen::Vector3d(0.6, -0.4, 0.3)));
+  // In a child process: PROJ keeps its search paths once it has read PROJ_DATA.
+  EXPECT_EXIT(
+      {
+        setenv("PROJ_DATA", dir.c_str(), 1);
+        try {
+          fuse(p.uav, p.city, fast_config(), "uav.las", "city.las");
+        } catch (const Error& e) {
+          std::fprintf(stderr, "%s\n", e.what());
+          std::exit(3);
+        }
+        std::exit(0);
+      },
+      ::testing::ExitedWithCode(3), "uav.las -> target CRS: the height grid 'us_nga_egm96_15.tif' needed for [^\n]* is not installed");
+}
+
+TEST(BadPairs, GeographicTargetIsRefused) {
+  Pair p = make_pair(rigid(0.5, Eigen::Vector3d(0.6, -0.4, 0.3)), 0.3);
+  FuseConfig c = fast_config();
+  c.georef.target_crs = "EPSG:4326";
+  try {
+    fuse(p.uav, p.city, c, "uav.las", "city.las");
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("geographic (degrees)"), std::string::npos) << e.what();
+  }
 }
