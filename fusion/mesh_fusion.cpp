@@ -275,6 +275,22 @@ class HeightQuery {
   std::vector<std::vector<uint32_t>> bins_;
 };
 
+// Per-face ASPRS class of `m`: the class of the registration point (world
+// coordinates `pts`, classes `cls`) nearest to the face centroid; 1 when none.
+std::vector<int32_t> face_classes(const Mesh& m, const std::vector<Eigen::Vector3d>& pts, const std::vector<uint8_t>& cls) {
+  std::vector<int32_t> out(m.faces.size(), 1);
+  if (pts.empty() || cls.size() != pts.size()) return out;
+  std::vector<Eigen::Vector3f> local(pts.size());
+  for (size_t i = 0; i < pts.size(); ++i) local[i] = (pts[i] - m.origin).cast<float>();
+  NeighborSearch ns(local, false, SearchBackend::kdtree);
+  std::vector<uint32_t> nn;
+  for (size_t f = 0; f < m.faces.size(); ++f) {
+    ns.knn(m.face_centroid(f), 1, nn);
+    if (!nn.empty()) out[f] = cls[nn[0]];
+  }
+  return out;
+}
+
 }  // namespace
 
 MeshFusion fuse_meshes(const Mesh& uav, const Mesh& city, const MeshFuseConfig& cfg, const PointCloud* uav_points,
@@ -317,6 +333,14 @@ MeshFusion fuse_meshes(const Mesh& uav, const Mesh& city, const MeshFuseConfig& 
   out.face_source.assign(kept.faces.size(), 0);
   out.fused.append(out.uav_corrected);
   out.face_source.resize(out.fused.faces.size(), 1);
+  {
+    std::vector<Eigen::Vector3d> cw(cp.size()), uw(up.size());
+    for (size_t i = 0; i < cp.size(); ++i) cw[i] = cp.world(i);
+    for (size_t i = 0; i < up.size(); ++i) uw[i] = out.result.apply(up.world(i));
+    out.face_class = face_classes(kept, cw, cp.classification);
+    const std::vector<int32_t> uc = face_classes(out.uav_corrected, uw, up.classification);
+    out.face_class.insert(out.face_class.end(), uc.begin(), uc.end());
+  }
   out.stats.fused_faces = out.fused.faces.size();
   // seam gap on the meshes, as in the fusion report: the registration's UAV
   // ground moved vertex-wise by apply() (the transform the mesh got) against

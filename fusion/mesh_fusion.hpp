@@ -81,6 +81,8 @@ struct MeshFusion {
   FusionResult result;
   Mesh fused;
   std::vector<int32_t> face_source;  // 0 city, 1 UAV
+  std::vector<int32_t> face_class;   // ASPRS code: the class of the nearest registration point (ground from the labelled
+                                     // clouds or the ground filter: 2 ground, else that cloud's class / 1 unclassified)
   Mesh uav_corrected;
   Footprint footprint;
   MeshFuseStats stats;

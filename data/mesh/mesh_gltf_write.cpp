@@ -1,10 +1,12 @@
 #include "data/mesh/mesh_gltf_write.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <tuple>
 #include <nlohmann/json.hpp>
 
 #include "data/core/atomic_file.hpp"
@@ -80,15 +82,30 @@ json primitive(const Mesh& part, Buffers& b) {
   return p;
 }
 
-// Faces by (group, material); group -1 = no group.
-std::map<std::pair<int32_t, int32_t>, std::vector<size_t>> face_sets(const Mesh& m) {
-  std::map<std::pair<int32_t, int32_t>, std::vector<size_t>> sets;
+// Faces by (group, material, face property values); group -1 = no group.
+using FaceSetKey = std::tuple<int32_t, int32_t, std::vector<int32_t>>;
+std::map<FaceSetKey, std::vector<size_t>> face_sets(const Mesh& m) {
+  std::map<FaceSetKey, std::vector<size_t>> sets;
   for (size_t f = 0; f < m.faces.size(); ++f) {
     const int32_t g = m.face_group.empty() ? -1 : m.face_group[f];
     const int32_t mt = m.face_material.empty() ? -1 : m.face_material[f];
-    sets[{g, mt}].push_back(f);
+    std::vector<int32_t> props;
+    for (const auto& fp : m.face_properties) props.push_back(f < fp.values.size() ? fp.values[f] : 0);
+    sets[{g, mt, props}].push_back(f);
   }
   return sets;
+}
+
+// Face properties of a primitive (one value each, faces split by them): a
+// float vertex attribute "_NAME" (upper case) on every vertex and primitive extras {name: value}.
+void add_face_property_attributes(json& p, size_t vertices, const Mesh& m, const std::vector<int32_t>& values, Buffers& b) {
+  for (size_t k = 0; k < values.size() && k < m.face_properties.size(); ++k) {
+    std::string name = "_" + m.face_properties[k].name;
+    for (auto& c : name) c = char(std::toupper(static_cast<unsigned char>(c)));
+    const std::vector<float> v(vertices, float(values[k]));
+    p["attributes"][name] = b.add(v.data(), v.size() * 4, 34962, {{"componentType", 5126}, {"count", vertices}, {"type", "SCALAR"}});
+    p["extras"][m.face_properties[k].name] = values[k];
+  }
 }
 
 json document(const Mesh& m, Buffers& b) {
@@ -100,7 +117,7 @@ json document(const Mesh& m, Buffers& b) {
                            {"metallicFactor", 0.0}}}});
   std::map<int32_t, int> mesh_of_group;
   for (const auto& [key, faces] : face_sets(m)) {
-    const int32_t g = key.first;
+    const int32_t g = std::get<0>(key);
     auto it = mesh_of_group.find(g);
     if (it == mesh_of_group.end()) {
       const std::string name = g >= 0 ? m.groups[size_t(g)] : "mesh";
@@ -109,8 +126,10 @@ json document(const Mesh& m, Buffers& b) {
       nodes.push_back({{"mesh", it->second}, {"name", name},
                        {"translation", {m.origin.x(), m.origin.z(), -m.origin.y()}}});  // R^T * origin
     }
-    json p = primitive(m.subset_faces(faces), b);
-    if (key.second >= 0) p["material"] = key.second;
+    const Mesh part = m.subset_faces(faces);
+    json p = primitive(part, b);
+    add_face_property_attributes(p, part.vertices.size(), m, std::get<2>(key), b);
+    if (std::get<1>(key) >= 0) p["material"] = std::get<1>(key);
     meshes[size_t(it->second)]["primitives"].push_back(p);
   }
   json scene_nodes = json::array();

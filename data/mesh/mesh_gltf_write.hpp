@@ -13,6 +13,10 @@ namespace terraseg {
 // frame under a node matrix that restores the z-up world (double precision),
 // COLOR_0 from the vertex colours (else the face colours, corners unshared),
 // one material per Mesh material (base colour; textures are not written).
+// Face properties (Mesh::face_properties, e.g. fused meshes' source and class)
+// split the primitives so that each holds one value per property, written as
+// a float vertex attribute "_NAME" (name upper-cased, e.g. _SOURCE, _CLASS)
+// and as the primitive's extras {"name": value}.
 void write_mesh_gltf(const Mesh& mesh, const std::string& path);
 
 }  // namespace terraseg

@@ -1,11 +1,13 @@
-// terraseg-fuse-mesh --uav-mesh U --city-mesh C --output FUSED.(obj|ply)
+// terraseg-fuse-mesh --uav-mesh U --city-mesh C --output FUSED.(obj|ply|glb|gltf)
 //   [--uav-points U.las --city-points C.las] [--uav-out U2.obj] [--report R.json]
 // Registers a UAV mesh onto a city mesh (both sampled to points, ground from
 // the cloth-simulation filter or from labelled clouds, then the terraseg-fuse
 // pipeline), moves every UAV vertex by the final transform and the non-rigid
 // seam field, clips city faces to the outside of the UAV footprint and writes
-// the fused mesh (PLY: face property "source", 0 city / 1 UAV; OBJ: groups
-// city / uav) and a JSON report with the fused mesh's seam-gap statistics.
+// the fused mesh (PLY: face properties "source", 0 city / 1 UAV, and "class",
+// ASPRS; OBJ: groups city / uav; glTF/GLB: meshes "city" / "uav", one
+// primitive per class, vertex attributes _SOURCE and _CLASS and primitive
+// extras {"source", "class"}) and a JSON report with the fused mesh's seam-gap statistics.
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -16,6 +18,7 @@
 #include "data/core/error.hpp"
 #include "data/io/io.hpp"
 #include "data/mesh/mesh.hpp"
+#include "data/mesh/mesh_gltf_write.hpp"
 #include "fusion/mesh_fusion.hpp"
 #include "data/mesh/mesh_sample.hpp"
 
@@ -30,10 +33,10 @@ int main(int argc, char** argv) {
   std::string uav, city, output, uav_pts, city_pts, uav_out, report;
   app.add_option("--uav-mesh", uav, "UAV mesh (OBJ, PLY, glTF/GLB, b3dm, tileset.json)")->required();
   app.add_option("--city-mesh", city, "city mesh (same formats); its CRS is the target CRS")->required();
-  app.add_option("--output,-o", output, "fused mesh (.obj or .ply)")->required();
+  app.add_option("--output,-o", output, "fused mesh (.obj, .ply, .glb or .gltf)")->required();
   app.add_option("--uav-points", uav_pts, "labelled UAV cloud for the registration (ASPRS ground class)");
   app.add_option("--city-points", city_pts, "labelled city cloud for the registration");
-  app.add_option("--uav-out", uav_out, "the corrected UAV mesh alone (.obj or .ply)");
+  app.add_option("--uav-out", uav_out, "the corrected UAV mesh alone (.obj, .ply, .glb or .gltf)");
   app.add_option("--report", report, "JSON report (mesh counts, seam gap of the fused mesh, registration stages)");
   int rc = cli::parse(app, argc, argv);
   if (rc >= 0) return rc;
@@ -41,11 +44,17 @@ int main(int argc, char** argv) {
     fusion::MeshFuseConfig cfg;
     if (!cli::load_config(common, cfg)) return 0;
     check_outputs({uav, city, uav_pts, city_pts}, {output, uav_out, report});
-    auto ext_ok = [](const std::string& p, const char* what) {
-      if (p.empty()) return;
-      std::string e = p.size() >= 4 ? p.substr(p.size() - 4) : "";
+    auto ext_of = [](const std::string& p) {
+      const size_t dot = p.find_last_of('.');
+      std::string e = dot == std::string::npos ? std::string() : p.substr(dot);
       for (auto& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
-      if (e != ".obj" && e != ".ply") throw Error(p, std::string(what) + " must end in .obj or .ply");
+      return e;
+    };
+    auto ext_ok = [&](const std::string& p, const char* what) {
+      if (p.empty()) return;
+      const std::string e = ext_of(p);
+      if (e != ".obj" && e != ".ply" && e != ".glb" && e != ".gltf")
+        throw Error(p, std::string(what) + " must end in .obj, .ply, .glb or .gltf");
     };
     ext_ok(output, "--output");
     ext_ok(uav_out, "--uav-out");
@@ -62,9 +71,15 @@ int main(int argc, char** argv) {
     }
     fusion::MeshFusion f = fusion::fuse_meshes(um, cm, cfg, uav_pts.empty() ? nullptr : &up,
                                                city_pts.empty() ? nullptr : &cp, uav, city);
-    const bool ply = output.size() >= 4 && (output.substr(output.size() - 4) == ".ply" || output.substr(output.size() - 4) == ".PLY");
-    if (ply) {
-      write_mesh_ply(f.fused, output, {FaceProperty{"source", f.face_source}});
+    const std::string oe = ext_of(output);
+    if (oe == ".ply") {
+      write_mesh_ply(f.fused, output, {FaceProperty{"source", f.face_source}, FaceProperty{"class", f.face_class}});
+    } else if (oe == ".glb" || oe == ".gltf") {
+      Mesh g = f.fused;
+      g.groups = {"city", "uav"};
+      g.face_group = f.face_source;
+      g.face_properties = {FaceProperty{"source", f.face_source}, FaceProperty{"class", f.face_class}};
+      write_mesh_gltf(g, output);
     } else {
       ObjWriteOptions o;
       o.face_group = &f.face_source;
@@ -72,8 +87,11 @@ int main(int argc, char** argv) {
       write_mesh_obj(f.fused, output, o);
     }
     if (!uav_out.empty()) {
-      if (uav_out.substr(uav_out.size() - 4) == ".ply")
+      const std::string ue = ext_of(uav_out);
+      if (ue == ".ply")
         write_mesh_ply(f.uav_corrected, uav_out);
+      else if (ue == ".glb" || ue == ".gltf")
+        write_mesh_gltf(f.uav_corrected, uav_out);
       else
         write_mesh_obj(f.uav_corrected, uav_out);
     }

@@ -4,10 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <tiny_gltf.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "data/core/error.hpp"
@@ -128,13 +130,20 @@ TEST(MeshFusion, FusedMeshRegistersAndRemovesCity) {
   EXPECT_NE(js.find("\"registration\""), std::string::npos);
 }
 
-TEST(MeshFusion, CliFuseMesh) {
-  test::TempDir d;
+namespace {
+// terraseg-fuse-mesh on a city grid and a UAV grid 0.5 m too high, written in `d`; output d/`output`, report d/r.json.
+test::RunResult run_fuse_mesh(const test::TempDir& d, const std::string& output) {
   write_mesh_obj(grid(0, 0, 80, 80, 2.0), d.file("city.obj"));
   write_mesh_obj(grid(30, 30, 20, 20, 0.5, 0.5), d.file("uav.obj"));
-  auto r = test::run_binary("terraseg-fuse-mesh",
-                            {"--uav-mesh", d.file("uav.obj"), "--city-mesh", d.file("city.obj"), "--output",
-                             d.file("fused.ply"), "--report", d.file("r.json"), "--set", "sample.density=2", "-q"});
+  return test::run_binary("terraseg-fuse-mesh",
+                          {"--uav-mesh", d.file("uav.obj"), "--city-mesh", d.file("city.obj"), "--output", d.file(output),
+                           "--report", d.file("r.json"), "--set", "sample.density=2", "-q"});
+}
+}  // namespace
+
+TEST(MeshFusion, CliFuseMesh) {
+  test::TempDir d;
+  auto r = run_fuse_mesh(d, "fused.ply");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("city vertices inside footprint: 0"), std::string::npos) << r.out;
   Mesh fused = read_mesh(d.file("fused.ply"));
@@ -152,4 +161,52 @@ TEST(MeshFusion, CliFuseMesh) {
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find("nope.obj"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(d.file("f.obj")));
+}
+
+// Deliver 6 of issue 18: the fused mesh as GLB, per-vertex _SOURCE / _CLASS
+// attributes (one primitive per source and class), read back with tinygltf.
+TEST(MeshFusion, CliFuseMeshWritesGlbWithSourceAndClass) {
+  test::TempDir d;
+  auto r = run_fuse_mesh(d, "fused.glb");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream in(d.file("r.json"));
+  std::stringstream s;
+  s << in.rdbuf();
+  const nlohmann::json js = nlohmann::json::parse(s.str());
+  const size_t fused_faces = js["mesh"]["fused_faces"].get<size_t>(), uav_faces = js["mesh"]["uav_faces"].get<size_t>();
+  tinygltf::TinyGLTF loader;
+  tinygltf::Model model;
+  std::string err, warn;
+  ASSERT_TRUE(loader.LoadBinaryFromFile(&model, &err, &warn, d.file("fused.glb"))) << err;
+  auto values = [&](int accessor) {
+    const tinygltf::Accessor& a = model.accessors[size_t(accessor)];
+    const tinygltf::BufferView& v = model.bufferViews[size_t(a.bufferView)];
+    EXPECT_EQ(a.componentType, TINYGLTF_COMPONENT_TYPE_FLOAT);
+    const float* p = reinterpret_cast<const float*>(model.buffers[size_t(v.buffer)].data.data() + v.byteOffset + a.byteOffset);
+    return std::vector<float>(p, p + a.count);
+  };
+  size_t faces[2] = {0, 0};
+  std::set<int> classes;
+  for (const auto& m : model.meshes) {
+    ASSERT_TRUE(m.name == "city" || m.name == "uav") << m.name;
+    const int source = m.name == "uav" ? 1 : 0;
+    for (const auto& p : m.primitives) {
+      ASSERT_TRUE(p.attributes.count("_SOURCE") && p.attributes.count("_CLASS")) << m.name;
+      const size_t n = model.accessors[size_t(p.attributes.at("POSITION"))].count;
+      const std::vector<float> src = values(p.attributes.at("_SOURCE")), cls = values(p.attributes.at("_CLASS"));
+      ASSERT_EQ(src.size(), n);
+      ASSERT_EQ(cls.size(), n);
+      for (size_t i = 0; i < n; ++i) {
+        ASSERT_EQ(src[i], float(source));
+        ASSERT_EQ(cls[i], cls[0]);
+      }
+      EXPECT_EQ(p.extras.Get("source").GetNumberAsInt(), source);
+      EXPECT_EQ(p.extras.Get("class").GetNumberAsInt(), int(cls[0]));
+      classes.insert(int(cls[0]));
+      faces[source] += model.accessors[size_t(p.indices)].count / 3;
+    }
+  }
+  EXPECT_EQ(faces[1], uav_faces);
+  EXPECT_EQ(faces[0] + faces[1], fused_faces);
+  EXPECT_TRUE(classes.count(2)) << "no ground faces";  // the terrain grids are ground for the cloth filter
 }
