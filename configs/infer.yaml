@@ -18,6 +18,12 @@ tile_xy: 0
 halo: -1
 # tiles owning fewer points than this are skipped (their points stay unlabelled = out_unlabelled)
 min_tile_points: 1
+# checkpoint choice when --checkpoint is not given (colour-aware or default)
+model:
+  # without --checkpoint: auto = the colour-aware checkpoint (colour/ next to default/) when the input has non-zero RGB, else the colour-blind default; on = always the colour-aware one; off = always the default
+  colour: "auto"
+  # auto: points read from the start of the input to look for non-zero RGB
+  colour_scan_points: 1000000
 # voxel size that follows the measured point density (sparse files; not for catalogs)
 density:
   # voxelize sparse files at a coarser voxel size (cost follows points, not area)

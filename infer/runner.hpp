@@ -36,6 +36,7 @@
 #include "data/tiles/voxel.hpp"
 #include "infer/catalog.hpp"
 #include "infer/density_adapt.hpp"
+#include "infer/model_choice.hpp"
 #include "infer/postprocess.hpp"
 
 namespace terraseg {
@@ -53,6 +54,7 @@ struct InferConfig {
   int tile_xy = 0;                  // 0: the checkpoint's tile core (voxels per side)
   int halo = -1;                    // -1: the checkpoint's halo (voxels)
   int min_tile_points = 1;          // tiles owning fewer points are still processed (context from halo)
+  ModelChoiceConfig model;          // which checkpoint without --checkpoint (infer/model_choice.hpp)
   DensityAdaptConfig density;       // voxel size that follows the measured density (infer/density_adapt.hpp)
   PostprocessConfig post;
   ClassMap classes;                 // out_* codes written (the input map part is unused here)
@@ -82,6 +84,7 @@ struct InferConfig {
     v("halo", halo, "halo in voxels at inference (-1 = the checkpoint's)", config::in_range<int>(-1, 1024));
     v("min_tile_points", min_tile_points, "tiles owning fewer points than this are skipped (their points stay "
       "unlabelled = out_unlabelled)", config::in_range<int>(1, 1000000000));
+    v.section("model", model, "checkpoint choice when --checkpoint is not given (colour-aware or default)");
     v.section("density", density, "voxel size that follows the measured point density (sparse files; not for catalogs)");
     v.section("post", post, "post-processing steps");
     v.section("classes", classes, "ASPRS codes written per class (out_*); input codes are not used");

@@ -10,6 +10,7 @@
 #include "data/core/error.hpp"
 #include "data/core/log.hpp"
 #include "infer/catalog_job.hpp"
+#include "infer/model_choice.hpp"
 #include "infer/runner.hpp"
 #include "model/hierarchy.hpp"
 #include "data/mesh/mesh_sample.hpp"
@@ -37,7 +38,7 @@ int main(int argc, char** argv) {
                  "catalog mode: do not read neighbouring files' points within the halo (borders then differ)");
     app.add_option("--tmp-dir", tmp_dir, "scratch folder (same as --set temp_dir=...; default $TMPDIR, else /tmp)");
     app.add_option("--checkpoint,-c", checkpoint,
-                   "checkpoint folder (default: $TERRASEG_MODELS/default or <bin>/../../models/default)");
+                   "checkpoint folder (default: $TERRASEG_MODELS/default or <bin>/../../models/default, or colour/ beside it for coloured input: model.colour)");
     bool probs = false;
     app.add_flag("--probabilities", probs,
                  "also write prob_ground/prob_building/prob_tree extra bytes (same as --set probabilities=true)");
@@ -64,11 +65,19 @@ int main(int argc, char** argv) {
     CatalogJob job;
     job.shard = shard.empty() ? shard_from_env() : parse_shard(shard);
     const bool explicit_ckpt = !checkpoint.empty();
-    if (!explicit_ckpt) checkpoint = default_checkpoint(argv[0]);
+    if (!explicit_ckpt) {
+      const std::string def = default_checkpoint(argv[0]);
+      if (!std::filesystem::exists(std::filesystem::path(def) / "model.yaml"))
+        throw Error(def, "default checkpoint not found (pass --checkpoint or set TERRASEG_MODELS to the folder "
+                         "holding default/)");
+      const std::vector<std::string> files = catalog ? expand_inputs(inputs) : inputs;
+      const std::string probe = files.empty() ? "" : files.front();  // none: run_catalog says so
+      const ModelChoice choice = choose_checkpoint("", def, probe, cfg.model);
+      checkpoint = choice.checkpoint;
+      log::info("model: " + choice.reason + (catalog ? " (judged by " + probe + ")" : ""));
+    }
     if (!std::filesystem::exists(std::filesystem::path(checkpoint) / "model.yaml"))
-      throw Error(checkpoint, explicit_ckpt ? "not a checkpoint folder (no model.yaml)"
-                                            : "default checkpoint not found (pass --checkpoint or set "
-                                              "TERRASEG_MODELS to the folder holding default/)");
+      throw Error(checkpoint, "not a checkpoint folder (no model.yaml)");
     Hierarchy model = Hierarchy::load(checkpoint);
     log::info("checkpoint " + checkpoint);
     if (catalog) {
