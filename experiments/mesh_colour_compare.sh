@@ -61,8 +61,8 @@ for s in $TEST_SEEDS; do
     [[ -s "$d/scene.ply" ]] || "$BIN/terraseg-synth" -q --style "$st" --seed "$s" --size-m "$SIZE_M" \
       --set mesh_labels=sum --output "$d/scene.las" --mesh "$d/scene.ply" > /dev/null
     "$BIN/terraseg-mesh-sample" -q --mesh-config "$CFG" "$d/scene.ply" "$d/coloured.las" --density "$DENSITY" > /dev/null
-    "$BIN/terraseg-mesh-sample" -q --mesh-config "$CFG" --set color=none "$d/scene.ply" "$d/uncoloured.las" \
-      --density "$DENSITY" > /dev/null
+    "$BIN/terraseg-mesh-sample" -q --mesh-config "$CFG" "$d/scene.ply" "$d/uncoloured.las" --density "$DENSITY" \
+      --set color=none > /dev/null
     score "${st}_${s}_coloured" "synthetic coloured" "$d/coloured.las" "$d/scene.ply"
     score "${st}_${s}_uncoloured" "synthetic uncoloured" "$d/uncoloured.las" "$d/scene.ply"
   done

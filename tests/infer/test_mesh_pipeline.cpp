@@ -1,6 +1,6 @@
 // Issue 17 acceptance: a labelled PLY mesh with face labels and no texture
 // file is sampled with its labels (terraseg-mesh-sample), segmented
-// (terraseg-infer with models/default), labelled back (terraseg-mesh-label)
+// (terraseg-infer with its own checkpoint choice: models/colour for these coloured points when shipped), labelled back (terraseg-mesh-label)
 // and scored by point and by face area (terraseg-eval --mesh): the README
 // "Meshes" command sequence (experiments/mesh_labelled_roundtrip.sh).
 #include <gtest/gtest.h>
