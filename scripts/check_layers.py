@@ -32,7 +32,8 @@ ALLOWED = {
     "data/cli": IO,
     "model": VOXEL,
     "train": GEOM + ["data/label/", "data/tiles/", "model/"],
-    "infer": IO + VOXEL + ["model/", "data/label/ground_filter.hpp"],  # ground hybrid
+    # ground hybrid; building refinement (features, neighbours)
+    "infer": IO + VOXEL + ["model/", "data/label/ground_filter.hpp", "data/geom/features.hpp", "data/geom/neighbors.hpp"],
     "fusion": GEOM + ["data/label/", "data/mesh/"],
 }
 # layer -> third-party header prefixes it may include
@@ -50,7 +51,7 @@ THIRD_PARTY = {
     "model": ["Eigen/", "yaml-cpp/", "terraseg_git_revision.hpp"] + TORCH,
     "train": ["Eigen/", "yaml-cpp/", "png.h", "omp.h"] + TORCH,
     "infer": ["Eigen/", "omp.h", "nlohmann/"] + TORCH,
-    "fusion": ["Eigen/", "pcl/", "proj.h", "png.h", "yaml-cpp/", "nanoflann.hpp", "omp.h", "nlohmann/"],
+    "fusion": ["Eigen/", "pcl/", "proj.h", "proj_experimental.h", "png.h", "yaml-cpp/", "nanoflann.hpp", "omp.h", "nlohmann/"],
 }
 MAIN_EXTRA = ["data/cli/", "data/mesh/mesh_sample.hpp"]
 MAIN_THIRD_PARTY = ["CLI/"]
