@@ -1,5 +1,5 @@
 # terraseg_raster: square-window min/max and opening of 2D rasters (no dependency),
-# used by the voxelizer's DTM (the PMF filter and the floating-ground step: still their own copies).
+# used by the voxelizer's DTM and the PMF ground filter (the floating-ground step: still its own copy).
 terraseg_library(NAME raster SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/raster.cpp DEPS)
 terraseg_library(NAME geom SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/neighbors.cpp ${CMAKE_CURRENT_SOURCE_DIR}/features.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/covariance.cpp

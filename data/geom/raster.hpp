@@ -1,7 +1,7 @@
 // Square-window min/max filters and the grey-scale opening of a 2D raster.
-// Used by the voxelizer's DTM (data/tiles); the PMF ground filter
-// (data/label) and the floating-ground step (infer/ground_components) still
-// hold their own copies (issue 16: to be moved onto this helper).
+// Used by the voxelizer's DTM (data/tiles) and the PMF ground filter
+// (data/label); the floating-ground step (infer/ground_components) still holds
+// its own copy (issue 16: moved onto this helper in branch house, not yet landed).
 //
 // A raster is one value per cell, row-major: cell (row, col) is at
 // index row * cols + col. Windows are (2 radius + 1)^2 squares clipped at the
