@@ -17,6 +17,7 @@
 #include <thread>
 
 #include "data/core/error.hpp"
+#include "data/io/crs.hpp"
 #include "data/io/io.hpp"
 #include "data/core/log.hpp"
 #include "data/tiles/voxel.hpp"
@@ -424,6 +425,7 @@ InferReport run_inference(const std::string& input, const std::string& output, c
   keep_freed_memory();
   InferReport rep;
   auto reader = open_reader(input);
+  las::require_metric_crs(reader->header().crs, input, "terraseg-infer");
   const RunPlan plan = plan_run(input, *reader, model, cfg, scope, rep);
   RunScratch tmp(cfg.temp_dir);
   {
