@@ -5,12 +5,12 @@
 #include <cmath>
 #include <unordered_map>
 
-#include "fusion/kdtree.hpp"
+#include "data/geom/neighbors.hpp"
 
 namespace terraseg::fusion {
 
 struct GroundSurface::Index {
-  KdTree<2> tree;
+  PointKdTree<2> tree;
   explicit Index(const std::vector<Eigen::Vector2d>& p) : tree(p) {}
 };
 

@@ -7,7 +7,7 @@
 #include <unordered_map>
 
 #include "data/core/error.hpp"
-#include "fusion/kdtree.hpp"
+#include "data/geom/neighbors.hpp"
 
 namespace terraseg::fusion {
 
@@ -18,7 +18,7 @@ void evaluate_fit(const std::vector<Eigen::Vector3d>& src, const IcpTarget& targ
                   double max_dist, IcpResult& r);
 
 struct IcpTarget::Index {
-  KdTree<3> tree;
+  PointKdTree<3> tree;
   explicit Index(const std::vector<Eigen::Vector3d>& p) : tree(p) {}
 };
 

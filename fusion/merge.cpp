@@ -2,7 +2,7 @@
 
 #include <memory>
 
-#include "fusion/kdtree.hpp"
+#include "data/geom/neighbors.hpp"
 
 namespace terraseg::fusion {
 
@@ -10,11 +10,11 @@ std::vector<size_t> city_points_to_keep(const std::vector<Eigen::Vector3d>& city
                                         const Footprint& fp, const MergeConfig& cfg, MergeStats* stats) {
   std::vector<uint8_t> keep(city.size(), 1), blend(city.size(), 0);
   std::vector<Eigen::Vector2d> uxy;
-  std::unique_ptr<KdTree<2>> tree;
+  std::unique_ptr<PointKdTree<2>> tree;
   if (cfg.blend_width > 0) {
     uxy.reserve(uav.size());
     for (const auto& p : uav) uxy.emplace_back(p.x(), p.y());
-    tree = std::make_unique<KdTree<2>>(uxy);
+    tree = std::make_unique<PointKdTree<2>>(uxy);
   }
   const double r2 = cfg.blend_radius * cfg.blend_radius;
 #pragma omp parallel for schedule(static)

@@ -70,61 +70,29 @@ double poly_area(const std::vector<PV>& p) {
   return 0.5 * s;
 }
 
-}  // namespace
+// Cuts a city mesh along a UAV footprint (in the city's local frame): the
+// faces outside are kept, those inside go, those across are clipped to their
+// part outside the footprint's hull. One face at a time; the output mesh and
+// the statistics grow as it goes.
+class FootprintCut {
+ public:
+  FootprintCut(const Mesh& city, const Footprint& fp, double tol)
+      : city_(city), fp_(fp), hull_(fp.hull()), hmin_(fp.min()), hmax_(fp.max()), tol_(tol),
+        col_(!city.colors.empty()), uv_(!city.uvs.empty()), mat_(!city.face_material.empty()),
+        remap_(city.vertices.size(), -1) {
+    out_.origin = city.origin;
+    out_.crs = city.crs;
+    out_.materials = city.materials;
+    out_.textures = city.textures;
+    st_.city_faces = city.faces.size();
+  }
 
-Mesh remove_inside_footprint(const Mesh& city, const Footprint& fp_world, MeshFuseStats* stats, double tol) {
-  MeshFuseStats st;
-  st.city_faces = city.faces.size();
-  if (fp_world.empty()) throw Error("footprint", "the UAV footprint is empty (fewer than 3 distinct xy points)");
-  // Work in the city's local frame (doubles).
-  const Footprint fp = fp_world.translated(-city.origin.x(), -city.origin.y());
-  const auto& H = fp.hull();
-  const size_t nh = H.size();
-  const Eigen::Vector2d hmin = fp.min(), hmax = fp.max();
-  Mesh out;
-  out.origin = city.origin;
-  out.crs = city.crs;
-  out.materials = city.materials;
-  out.textures = city.textures;
-  const bool col = !city.colors.empty(), uv = !city.uvs.empty(), mat = !city.face_material.empty();
-  std::vector<int64_t> remap(city.vertices.size(), -1);
-  auto keep_vertex = [&](uint32_t v) {
-    if (remap[v] < 0) {
-      remap[v] = int64_t(out.vertices.size());
-      out.vertices.push_back(city.vertices[v]);
-      if (col) out.colors.push_back(city.colors[v]);
-      if (uv) out.uvs.push_back(city.uvs[v]);
-    }
-    return uint32_t(remap[v]);
-  };
-  auto inside = [&](const Eigen::Vector3f& p) { return fp.signed_distance(p.x(), p.y()) > tol; };
-  // half-plane of hull edge i: >= 0 on the inner (left) side of the CCW hull
-  auto edge_side = [&](size_t i, const Eigen::Vector2d& q) {
-    const Eigen::Vector2d& a = H[i];
-    const Eigen::Vector2d& b = H[(i + 1) % nh];
-    const Eigen::Vector2d e = b - a;
-    const double len = e.norm();
-    return (e.x() * (q.y() - a.y()) - e.y() * (q.x() - a.x())) / (len > 0 ? len : 1.0);
-  };
-  for (size_t f = 0; f < city.faces.size(); ++f) {
-    const auto& t = city.faces[f];
-    const Eigen::Vector3f &A = city.vertices[t[0]], &B = city.vertices[t[1]], &C = city.vertices[t[2]];
-    const double a3 = city.face_area(f);
-    st.city_area += a3;
-    const double fxmin = std::min({A.x(), B.x(), C.x()}), fxmax = std::max({A.x(), B.x(), C.x()});
-    const double fymin = std::min({A.y(), B.y(), C.y()}), fymax = std::max({A.y(), B.y(), C.y()});
-    const bool far = fxmax < hmin.x() - tol || fxmin > hmax.x() + tol || fymax < hmin.y() - tol || fymin > hmax.y() + tol;
-    const int32_t m = mat ? city.face_material[f] : -1;
-    auto keep_whole = [&]() {
-      out.faces.push_back({keep_vertex(t[0]), keep_vertex(t[1]), keep_vertex(t[2])});
-      if (mat) out.face_material.push_back(m);
-      st.city_kept++;
-      st.city_kept_area += a3;
-    };
-    if (far) {
-      keep_whole();
-      continue;
-    }
+  void face(size_t f) {
+    const auto& t = city_.faces[f];
+    const Eigen::Vector3f &A = city_.vertices[t[0]], &B = city_.vertices[t[1]], &C = city_.vertices[t[2]];
+    const double a3 = city_.face_area(f);
+    st_.city_area += a3;
+    if (far_from_hull(A, B, C)) return keep_whole(f, a3);
     std::vector<PV> tri{{A.cast<double>().head<2>(), {1, 0, 0}},
                         {B.cast<double>().head<2>(), {0, 1, 0}},
                         {C.cast<double>().head<2>(), {0, 0, 1}}};
@@ -132,19 +100,68 @@ Mesh remove_inside_footprint(const Mesh& city, const Footprint& fp_world, MeshFu
     const double scale = std::max(1e-12, double((B - A).squaredNorm() + (C - A).squaredNorm()));
     if (std::abs(axy) < 1e-9 * scale) {  // vertical (or degenerate) face: all or nothing
       if (inside(A) || inside(B) || inside(C)) {
-        st.city_removed++;
-      } else {
-        keep_whole();
+        st_.city_removed++;
+        return;
       }
-      continue;
+      return keep_whole(f, a3);
     }
     if (axy < 0) std::reverse(tri.begin(), tri.end());  // CCW in xy for clipping
-    // T \ hull = union over i of T ∩ outside(e_i) ∩ inside(e_0..e_{i-1}), disjoint pieces
-    std::vector<std::vector<PV>> pieces;
     double kept_xy = 0;
+    std::vector<std::vector<PV>> pieces = outside_pieces(tri, scale, kept_xy);
+    if (pieces.empty()) {
+      st_.city_removed++;
+      return;
+    }
+    if (pieces.size() == 1 && kept_xy >= std::abs(axy) * (1 - 1e-9)) return keep_whole(f, a3);
+    st_.city_clipped++;
+    for (const auto& piece : pieces) add_piece(f, piece, axy < 0);
+  }
+
+  // The output mesh; the city_* fields of `stats` (when given) are set, the others left.
+  Mesh finish(const Footprint& fp_world, MeshFuseStats* stats) {
+    for (size_t v = 0; v < out_.vertices.size(); ++v)
+      if (fp_.signed_distance(out_.vertices[v].x(), out_.vertices[v].y()) > 1e-3) st_.max_inside_vertices++;
+    if (stats) {
+      st_.footprint_area = fp_world.area();
+      stats->city_faces = st_.city_faces;
+      stats->city_kept = st_.city_kept;
+      stats->city_removed = st_.city_removed;
+      stats->city_clipped = st_.city_clipped;
+      stats->city_pieces = st_.city_pieces;
+      stats->city_area = st_.city_area;
+      stats->city_kept_area = st_.city_kept_area;
+      stats->footprint_area = st_.footprint_area;
+      stats->max_inside_vertices = st_.max_inside_vertices;
+    }
+    return std::move(out_);
+  }
+
+ private:
+  bool inside(const Eigen::Vector3f& p) const { return fp_.signed_distance(p.x(), p.y()) > tol_; }
+
+  bool far_from_hull(const Eigen::Vector3f& A, const Eigen::Vector3f& B, const Eigen::Vector3f& C) const {
+    const double fxmin = std::min({A.x(), B.x(), C.x()}), fxmax = std::max({A.x(), B.x(), C.x()});
+    const double fymin = std::min({A.y(), B.y(), C.y()}), fymax = std::max({A.y(), B.y(), C.y()});
+    return fxmax < hmin_.x() - tol_ || fxmin > hmax_.x() + tol_ || fymax < hmin_.y() - tol_ ||
+           fymin > hmax_.y() + tol_;
+  }
+
+  // Half-plane of hull edge i: >= 0 on the inner (left) side of the CCW hull.
+  double edge_side(size_t i, const Eigen::Vector2d& q) const {
+    const Eigen::Vector2d& a = hull_[i];
+    const Eigen::Vector2d& b = hull_[(i + 1) % hull_.size()];
+    const Eigen::Vector2d e = b - a;
+    const double len = e.norm();
+    return (e.x() * (q.y() - a.y()) - e.y() * (q.x() - a.x())) / (len > 0 ? len : 1.0);
+  }
+
+  // T \ hull = union over i of T ∩ outside(e_i) ∩ inside(e_0..e_{i-1}): disjoint
+  // pieces; `kept_xy` sums their xy areas.
+  std::vector<std::vector<PV>> outside_pieces(const std::vector<PV>& tri, double scale, double& kept_xy) const {
+    std::vector<std::vector<PV>> pieces;
     std::vector<PV> rest = tri;  // T ∩ inside(e_0..e_{i-1})
-    for (size_t i = 0; i < nh && rest.size() >= 3; ++i) {
-      auto outside_part = clip(rest, [&](const Eigen::Vector2d& q) { return -edge_side(i, q) - tol; });
+    for (size_t i = 0; i < hull_.size() && rest.size() >= 3; ++i) {
+      auto outside_part = clip(rest, [&](const Eigen::Vector2d& q) { return -edge_side(i, q) - tol_; });
       if (outside_part.size() >= 3) {
         double ar = std::abs(poly_area(outside_part));
         if (ar > 1e-12 * scale) {
@@ -152,61 +169,78 @@ Mesh remove_inside_footprint(const Mesh& city, const Footprint& fp_world, MeshFu
           pieces.push_back(std::move(outside_part));
         }
       }
-      rest = clip(rest, [&](const Eigen::Vector2d& q) { return edge_side(i, q) + tol; });
+      rest = clip(rest, [&](const Eigen::Vector2d& q) { return edge_side(i, q) + tol_; });
     }
-    const double full = std::abs(axy);
-    if (pieces.empty()) {
-      st.city_removed++;
-      continue;
+    return pieces;
+  }
+
+  uint32_t keep_vertex(uint32_t v) {
+    if (remap_[v] < 0) {
+      remap_[v] = int64_t(out_.vertices.size());
+      out_.vertices.push_back(city_.vertices[v]);
+      if (col_) out_.colors.push_back(city_.colors[v]);
+      if (uv_) out_.uvs.push_back(city_.uvs[v]);
     }
-    if (pieces.size() == 1 && kept_xy >= full * (1 - 1e-9)) {
-      keep_whole();
-      continue;
+    return uint32_t(remap_[v]);
+  }
+
+  void keep_whole(size_t f, double area) {
+    const auto& t = city_.faces[f];
+    out_.faces.push_back({keep_vertex(t[0]), keep_vertex(t[1]), keep_vertex(t[2])});
+    if (mat_) out_.face_material.push_back(city_.face_material[f]);
+    st_.city_kept++;
+    st_.city_kept_area += area;
+  }
+
+  // A clipped piece of face f: new vertices by barycentric interpolation, fan
+  // triangles. Pieces are CCW in xy; `flip` restores the source face's winding.
+  void add_piece(size_t f, const std::vector<PV>& piece, bool flip) {
+    const auto& t = city_.faces[f];
+    const Eigen::Vector3f &A = city_.vertices[t[0]], &B = city_.vertices[t[1]], &C = city_.vertices[t[2]];
+    std::vector<uint32_t> ids;
+    for (const PV& q : piece) {
+      const Eigen::Vector3d& b = q.bary;
+      Eigen::Vector3f pos = (A.cast<double>() * b[0] + B.cast<double>() * b[1] + C.cast<double>() * b[2]).cast<float>();
+      ids.push_back(uint32_t(out_.vertices.size()));
+      out_.vertices.push_back(pos);
+      if (col_)
+        out_.colors.push_back(city_.colors[t[0]] * float(b[0]) + city_.colors[t[1]] * float(b[1]) +
+                              city_.colors[t[2]] * float(b[2]));
+      if (uv_)
+        out_.uvs.push_back(city_.uvs[t[0]] * float(b[0]) + city_.uvs[t[1]] * float(b[1]) +
+                           city_.uvs[t[2]] * float(b[2]));
     }
-    // clipped: new vertices by barycentric interpolation, fan triangles
-    st.city_clipped++;
-    const bool flip = axy < 0;
-    for (auto& p : pieces) {
-      std::vector<uint32_t> ids;
-      for (const PV& q : p) {
-        const Eigen::Vector3d& b = q.bary;
-        Eigen::Vector3f pos = (A.cast<double>() * b[0] + B.cast<double>() * b[1] + C.cast<double>() * b[2]).cast<float>();
-        ids.push_back(uint32_t(out.vertices.size()));
-        out.vertices.push_back(pos);
-        if (col)
-          out.colors.push_back(city.colors[t[0]] * float(b[0]) + city.colors[t[1]] * float(b[1]) +
-                               city.colors[t[2]] * float(b[2]));
-        if (uv)
-          out.uvs.push_back(city.uvs[t[0]] * float(b[0]) + city.uvs[t[1]] * float(b[1]) + city.uvs[t[2]] * float(b[2]));
-      }
-      for (size_t k = 1; k + 1 < ids.size(); ++k) {
-        // pieces are CCW in xy; restore the source face's winding
-        if (flip)
-          out.faces.push_back({ids[0], ids[k + 1], ids[k]});
-        else
-          out.faces.push_back({ids[0], ids[k], ids[k + 1]});
-        if (mat) out.face_material.push_back(m);
-        st.city_pieces++;
-        st.city_kept_area += out.face_area(out.faces.size() - 1);
-      }
+    for (size_t k = 1; k + 1 < ids.size(); ++k) {
+      if (flip)
+        out_.faces.push_back({ids[0], ids[k + 1], ids[k]});
+      else
+        out_.faces.push_back({ids[0], ids[k], ids[k + 1]});
+      if (mat_) out_.face_material.push_back(city_.face_material[f]);
+      st_.city_pieces++;
+      st_.city_kept_area += out_.face_area(out_.faces.size() - 1);
     }
   }
-  for (size_t v = 0; v < out.vertices.size(); ++v)
-    if (fp.signed_distance(out.vertices[v].x(), out.vertices[v].y()) > 1e-3) st.max_inside_vertices++;
-  if (stats) {
-    st.footprint_area = fp_world.area();
-    // keep fields the caller may have set (uav_*), overwrite the city ones
-    stats->city_faces = st.city_faces;
-    stats->city_kept = st.city_kept;
-    stats->city_removed = st.city_removed;
-    stats->city_clipped = st.city_clipped;
-    stats->city_pieces = st.city_pieces;
-    stats->city_area = st.city_area;
-    stats->city_kept_area = st.city_kept_area;
-    stats->footprint_area = st.footprint_area;
-    stats->max_inside_vertices = st.max_inside_vertices;
-  }
-  return out;
+
+  const Mesh& city_;
+  const Footprint& fp_;
+  const std::vector<Eigen::Vector2d>& hull_;
+  const Eigen::Vector2d hmin_, hmax_;
+  const double tol_;
+  const bool col_, uv_, mat_;
+  std::vector<int64_t> remap_;
+  Mesh out_;
+  MeshFuseStats st_;
+};
+
+}  // namespace
+
+Mesh remove_inside_footprint(const Mesh& city, const Footprint& fp_world, MeshFuseStats* stats, double tol) {
+  if (fp_world.empty()) throw Error("footprint", "the UAV footprint is empty (fewer than 3 distinct xy points)");
+  // Work in the city's local frame (doubles).
+  const Footprint fp = fp_world.translated(-city.origin.x(), -city.origin.y());
+  FootprintCut cut(city, fp, tol);
+  for (size_t f = 0; f < city.faces.size(); ++f) cut.face(f);
+  return cut.finish(fp_world, stats);
 }
 
 namespace {

@@ -63,50 +63,50 @@ SeamField SeamField::shifted(double dx, double dy) const {
   return f;
 }
 
-SeamField fit_seam_field(const std::vector<FieldObservation>& obs, const Eigen::Vector2d& min,
-                         const Eigen::Vector2d& max, const SeamFieldConfig& cfg, FieldFitStats* stats) {
-  if (obs.empty()) throw Error("seam field", "no ground differences to fit the non-rigid field to");
-  Eigen::Vector2d ext = (max - min).cwiseMax(Eigen::Vector2d(1, 1));
-  double s = cfg.spacing > 0 ? cfg.spacing : std::clamp(std::sqrt(ext.x() * ext.y()) / 10.0, 4.0, 50.0);
-  int nx = std::max(1, int(std::ceil(ext.x() / s)) + 2);
-  int ny = std::max(1, int(std::ceil(ext.y() / s)) + 2);
-  SeamField field(min.x() - s, min.y() - s, s, nx, ny);
-  const int stride = nx + 3;
-  const int n = stride * (ny + 3);
+namespace {
 
-  // Per observation: 16 coefficient indices and weights.
-  std::vector<std::array<int, 16>> idx(obs.size());
-  std::vector<std::array<double, 16>> wt(obs.size());
+// Per observation: the 16 control points it depends on and their weights.
+struct Stencils {
+  std::vector<std::array<int, 16>> idx;
+  std::vector<std::array<double, 16>> wt;
+};
+Stencils observation_stencils(const std::vector<FieldObservation>& obs, const SeamField& field, int nx, int ny) {
+  const int stride = nx + 3;
+  Stencils st{std::vector<std::array<int, 16>>(obs.size()), std::vector<std::array<double, 16>>(obs.size())};
   for (size_t k = 0; k < obs.size(); ++k) {
     int ix, iy;
     double bx[4], by[4];
-    locate(obs[k].x, obs[k].y, field.x0(), field.y0(), s, nx, ny, ix, iy, bx, by);
+    locate(obs[k].x, obs[k].y, field.x0(), field.y0(), field.spacing(), nx, ny, ix, iy, bx, by);
     for (int b = 0; b < 4; ++b)
       for (int a = 0; a < 4; ++a) {
-        idx[k][b * 4 + a] = (iy + b) * stride + ix + a;
-        wt[k][b * 4 + a] = by[b] * bx[a];
+        st.idx[k][b * 4 + a] = (iy + b) * stride + ix + a;
+        st.wt[k][b * 4 + a] = by[b] * bx[a];
       }
   }
+  return st;
+}
 
-  // Thin-plate energy on the control net: second differences in x, y and mixed.
+// Thin-plate energy on the control net (cols x rows): second differences in
+// x, y and mixed, as D^T D scaled by smoothness / number of terms.
+Eigen::SparseMatrix<double> bending_energy(int cols, int rows_net, double smoothness) {
   std::vector<Eigen::Triplet<double>> reg;
   int rows = 0;
-  auto id = [&](int i, int j) { return j * stride + i; };
-  for (int j = 0; j < ny + 3; ++j)
-    for (int i = 0; i < stride; ++i) {
-      if (i >= 1 && i + 1 < stride) {
+  auto id = [&](int i, int j) { return j * cols + i; };
+  for (int j = 0; j < rows_net; ++j)
+    for (int i = 0; i < cols; ++i) {
+      if (i >= 1 && i + 1 < cols) {
         reg.emplace_back(rows, id(i - 1, j), 1);
         reg.emplace_back(rows, id(i, j), -2);
         reg.emplace_back(rows, id(i + 1, j), 1);
         ++rows;
       }
-      if (j >= 1 && j + 1 < ny + 3) {
+      if (j >= 1 && j + 1 < rows_net) {
         reg.emplace_back(rows, id(i, j - 1), 1);
         reg.emplace_back(rows, id(i, j), -2);
         reg.emplace_back(rows, id(i, j + 1), 1);
         ++rows;
       }
-      if (i + 1 < stride && j + 1 < ny + 3) {
+      if (i + 1 < cols && j + 1 < rows_net) {
         const double r2 = std::sqrt(2.0);
         reg.emplace_back(rows, id(i, j), r2);
         reg.emplace_back(rows, id(i + 1, j), -r2);
@@ -115,76 +115,107 @@ SeamField fit_seam_field(const std::vector<FieldObservation>& obs, const Eigen::
         ++rows;
       }
     }
-  Eigen::SparseMatrix<double> D(rows, n);
+  Eigen::SparseMatrix<double> D(rows, cols * rows_net);
   D.setFromTriplets(reg.begin(), reg.end());
   Eigen::SparseMatrix<double> DtD = Eigen::SparseMatrix<double>(D.transpose()) * D;
-  DtD *= cfg.smoothness / std::max(1, rows);
+  DtD *= smoothness / std::max(1, rows);
+  return DtD;
+}
 
+// One weighted least-squares solve (observation weight x robust weight,
+// normalised, plus the bending energy) into the field's coefficients;
+// false when no observation has weight left.
+bool solve_weighted(const std::vector<FieldObservation>& obs, const Stencils& st, const std::vector<double>& robust,
+                    const Eigen::SparseMatrix<double>& DtD, SeamField& field) {
+  const int n = int(DtD.rows());
+  double wsum = 0;
+  for (size_t k = 0; k < obs.size(); ++k) wsum += obs[k].weight * robust[k];
+  if (wsum <= 0) return false;
+  std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(obs.size() * 256);
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n);
+  for (size_t k = 0; k < obs.size(); ++k) {
+    double w = obs[k].weight * robust[k] / wsum;
+    if (w <= 0) continue;
+    for (int a = 0; a < 16; ++a) {
+      rhs[st.idx[k][a]] += w * st.wt[k][a] * obs[k].value;
+      for (int b = 0; b < 16; ++b) trip.emplace_back(st.idx[k][a], st.idx[k][b], w * st.wt[k][a] * st.wt[k][b]);
+    }
+  }
+  Eigen::SparseMatrix<double> N(n, n);
+  N.setFromTriplets(trip.begin(), trip.end());
+  N += DtD;
+  // A tiny ridge keeps control points that no observation and no bending term pins down at 0.
+  double tr = 0;
+  for (int i = 0; i < n; ++i) tr += N.coeff(i, i);
+  Eigen::SparseMatrix<double> I(n, n);
+  I.setIdentity();
+  N += I * (1e-9 * tr / n + 1e-15);
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(N);
+  if (solver.info() != Eigen::Success) throw Error("seam field", "the field's normal equations could not be factorised");
+  Eigen::VectorXd c = solver.solve(rhs);
+  std::copy(c.data(), c.data() + n, field.coefficients().begin());
+  return true;
+}
+
+// Tukey biweight of each residual, cut at max(4.685 x robust sigma, min_cut).
+void tukey_weights(const std::vector<double>& resid, double min_cut, std::vector<double>& robust) {
+  std::vector<double> absr(resid.size());
+  for (size_t k = 0; k < resid.size(); ++k) absr[k] = std::abs(resid[k]);
+  double sigma = 1.4826 * median_of(absr);
+  double cut = std::max(4.685 * sigma, min_cut);
+  for (size_t k = 0; k < resid.size(); ++k) {
+    double u = resid[k] / cut;
+    robust[k] = std::abs(u) < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
+  }
+}
+
+FieldFitStats fit_stats(const std::vector<FieldObservation>& obs, const std::vector<double>& robust,
+                        const std::vector<double>& resid, double spacing, int grid_x, int grid_y) {
+  FieldFitStats st{};
+  st.observations = obs.size();
+  st.spacing = spacing;
+  st.grid_x = grid_x;
+  st.grid_y = grid_y;
+  double ss = 0, wn = 0;
+  st.min_dz = 1e300;
+  st.max_dz = -1e300;
+  for (size_t k = 0; k < obs.size(); ++k) {
+    if (robust[k] <= 0) {
+      ++st.outliers;
+    } else {
+      ss += resid[k] * resid[k];
+      wn += 1;
+    }
+    double f = obs[k].value - resid[k];
+    st.min_dz = std::min(st.min_dz, f);
+    st.max_dz = std::max(st.max_dz, f);
+  }
+  st.rms_residual = wn > 0 ? std::sqrt(ss / wn) : 0;
+  return st;
+}
+
+}  // namespace
+
+SeamField fit_seam_field(const std::vector<FieldObservation>& obs, const Eigen::Vector2d& min,
+                         const Eigen::Vector2d& max, const SeamFieldConfig& cfg, FieldFitStats* stats) {
+  if (obs.empty()) throw Error("seam field", "no ground differences to fit the non-rigid field to");
+  Eigen::Vector2d ext = (max - min).cwiseMax(Eigen::Vector2d(1, 1));
+  double s = cfg.spacing > 0 ? cfg.spacing : std::clamp(std::sqrt(ext.x() * ext.y()) / 10.0, 4.0, 50.0);
+  int nx = std::max(1, int(std::ceil(ext.x() / s)) + 2);
+  int ny = std::max(1, int(std::ceil(ext.y() / s)) + 2);
+  SeamField field(min.x() - s, min.y() - s, s, nx, ny);
+  const Stencils st = observation_stencils(obs, field, nx, ny);
+  const Eigen::SparseMatrix<double> DtD = bending_energy(nx + 3, ny + 3, cfg.smoothness);
+  // Iteratively reweighted least squares: solve, residuals, Tukey weights.
   std::vector<double> robust(obs.size(), 1.0), resid(obs.size(), 0.0);
-  Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
   for (int round = 0; round < cfg.robust_iterations; ++round) {
-    double wsum = 0;
-    for (size_t k = 0; k < obs.size(); ++k) wsum += obs[k].weight * robust[k];
-    if (wsum <= 0) break;
-    std::vector<Eigen::Triplet<double>> trip;
-    trip.reserve(obs.size() * 256);
-    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n);
-    for (size_t k = 0; k < obs.size(); ++k) {
-      double w = obs[k].weight * robust[k] / wsum;
-      if (w <= 0) continue;
-      for (int a = 0; a < 16; ++a) {
-        rhs[idx[k][a]] += w * wt[k][a] * obs[k].value;
-        for (int b = 0; b < 16; ++b) trip.emplace_back(idx[k][a], idx[k][b], w * wt[k][a] * wt[k][b]);
-      }
-    }
-    Eigen::SparseMatrix<double> N(n, n);
-    N.setFromTriplets(trip.begin(), trip.end());
-    N += DtD;
-    // A tiny ridge keeps control points that no observation and no bending term pins down at 0.
-    double tr = 0;
-    for (int i = 0; i < n; ++i) tr += N.coeff(i, i);
-    Eigen::SparseMatrix<double> I(n, n);
-    I.setIdentity();
-    N += I * (1e-9 * tr / n + 1e-15);
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(N);
-    if (solver.info() != Eigen::Success) throw Error("seam field", "the field's normal equations could not be factorised");
-    c = solver.solve(rhs);
-    std::copy(c.data(), c.data() + n, field.coefficients().begin());
-    std::vector<double> absr(obs.size());
-    for (size_t k = 0; k < obs.size(); ++k) {
-      resid[k] = obs[k].value - field.eval(obs[k].x, obs[k].y);
-      absr[k] = std::abs(resid[k]);
-    }
+    if (!solve_weighted(obs, st, robust, DtD, field)) break;
+    for (size_t k = 0; k < obs.size(); ++k) resid[k] = obs[k].value - field.eval(obs[k].x, obs[k].y);
     if (round + 1 == cfg.robust_iterations) break;
-    double sigma = 1.4826 * median_of(absr);
-    double cut = std::max(4.685 * sigma, cfg.min_outlier_threshold);
-    for (size_t k = 0; k < obs.size(); ++k) {
-      double u = resid[k] / cut;
-      robust[k] = std::abs(u) < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
-    }
+    tukey_weights(resid, cfg.min_outlier_threshold, robust);
   }
-  if (stats) {
-    *stats = {};
-    stats->observations = obs.size();
-    stats->spacing = s;
-    stats->grid_x = nx + 3;
-    stats->grid_y = ny + 3;
-    double ss = 0, wn = 0;
-    stats->min_dz = 1e300;
-    stats->max_dz = -1e300;
-    for (size_t k = 0; k < obs.size(); ++k) {
-      if (robust[k] <= 0) {
-        ++stats->outliers;
-      } else {
-        ss += resid[k] * resid[k];
-        wn += 1;
-      }
-      double f = obs[k].value - resid[k];
-      stats->min_dz = std::min(stats->min_dz, f);
-      stats->max_dz = std::max(stats->max_dz, f);
-    }
-    stats->rms_residual = wn > 0 ? std::sqrt(ss / wn) : 0;
-  }
+  if (stats) *stats = fit_stats(obs, robust, resid, s, nx + 3, ny + 3);
   return field;
 }
 

@@ -7,6 +7,7 @@
 #include <unordered_map>
 
 #include "data/core/error.hpp"
+#include "data/geom/raster.hpp"
 #include "infer/postprocess.hpp"
 
 namespace terraseg {
@@ -69,6 +70,155 @@ void nearest_decision(const PointCloud& cloud, PointLabels& pl, const std::vecto
   for (size_t k = 0; k < moved.size(); ++k) pl.label[moved[k]] = decided[k];
 }
 
+// Connection cell size and minimum component size, scaled by the capture's
+// density: points per m² of occupied 5 m cells (all points, so that a few
+// stray ground points do not read as sparse ground).
+struct Connectivity {
+  double cell;
+  int min_points;
+};
+Connectivity scaled_connectivity(const PointCloud& cloud, const GroundComponentsConfig& cfg) {
+  Connectivity c{cfg.connect_m, cfg.min_points};
+  if (cfg.reference_density > 0) {
+    const double density = occupied_cell_density(cloud, 5.0);
+    if (density < cfg.reference_density) {
+      const double f = density / cfg.reference_density;
+      c.cell = cfg.connect_m / std::sqrt(f);
+      c.min_points = std::max(1, int(std::lround(cfg.min_points * f)));
+    }
+  }
+  return c;
+}
+
+// The ground points being checked, whether each is still ground, and the
+// points that leave the ground class (in the order they are found).
+struct GroundSet {
+  std::vector<size_t> index;
+  std::vector<uint8_t> keep;
+  std::vector<size_t> moved;
+  void drop(size_t k) {
+    keep[k] = 0;
+    moved.push_back(index[k]);
+  }
+};
+
+// Connected components of the occupied 3D cells (26-connected); the ground
+// points of components with fewer than `min_points` points leave the ground.
+void drop_small_components(const PointCloud& cloud, const Connectivity& conn, GroundSet& g,
+                           PostprocessReport& rep) {
+  const double cs = conn.cell;
+  std::unordered_map<uint64_t, int> cell_of;
+  cell_of.reserve(g.index.size() / 4 + 16);
+  std::vector<std::array<int, 3>> cells;
+  std::vector<int> point_cell(g.index.size());
+  for (size_t k = 0; k < g.index.size(); ++k) {
+    const auto& p = cloud.xyz[g.index[k]];
+    const int cx = int(std::floor(p.x() / cs)), cy = int(std::floor(p.y() / cs)), cz = int(std::floor(p.z() / cs));
+    auto [it, inserted] = cell_of.emplace(cell_key(cx, cy, cz), int(cells.size()));
+    if (inserted) cells.push_back({cx, cy, cz});
+    point_cell[k] = it->second;
+  }
+  UnionFind uf(cells.size());
+  for (size_t c = 0; c < cells.size(); ++c)
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          if (!dx && !dy && !dz) continue;
+          auto it = cell_of.find(cell_key(cells[c][0] + dx, cells[c][1] + dy, cells[c][2] + dz));
+          if (it != cell_of.end()) uf.unite(int(c), it->second);
+        }
+  std::vector<int> comp_size(cells.size(), 0);
+  for (size_t k = 0; k < g.index.size(); ++k) ++comp_size[uf.find(point_cell[k])];
+  for (size_t k = 0; k < g.index.size(); ++k)
+    if (comp_size[uf.find(point_cell[k])] < conn.min_points) {
+      g.drop(k);
+      ++rep.ground_small;
+    }
+}
+
+// A 2D raster over the kept ground points' xy extent.
+struct GroundGrid {
+  float minx, miny;
+  double cell;
+  int gx, gy;
+  size_t index(const Eigen::Vector3f& p) const {
+    const int ix = std::clamp(int((p.x() - minx) / cell), 0, gx - 1);
+    const int iy = std::clamp(int((p.y() - miny) / cell), 0, gy - 1);
+    return size_t(iy) * gx + ix;
+  }
+};
+
+// The grid over the kept points; false when no point is kept.
+bool kept_ground_grid(const PointCloud& cloud, const GroundSet& g, double cell, GroundGrid& grid) {
+  float minx = std::numeric_limits<float>::max(), miny = minx, maxx = -minx, maxy = -minx;
+  for (size_t k = 0; k < g.index.size(); ++k) {
+    if (!g.keep[k]) continue;
+    const auto& p = cloud.xyz[g.index[k]];
+    minx = std::min(minx, p.x());
+    miny = std::min(miny, p.y());
+    maxx = std::max(maxx, p.x());
+    maxy = std::max(maxy, p.y());
+  }
+  if (minx > maxx) return false;
+  grid = {minx, miny, cell, int((maxx - minx) / cell) + 1, int((maxy - miny) / cell) + 1};
+  return true;
+}
+
+// Per cell a low-but-robust ground height: the cell's `quantile` of its kept
+// ground z (the minimum would follow low noise points); +infinity where empty.
+std::vector<float> low_ground_heights(const PointCloud& cloud, const GroundSet& g, const GroundGrid& grid,
+                                      double quantile) {
+  std::vector<float> low(size_t(grid.gx) * grid.gy, std::numeric_limits<float>::infinity());
+  std::vector<std::pair<uint32_t, float>> cz;
+  cz.reserve(g.index.size());
+  for (size_t k = 0; k < g.index.size(); ++k)
+    if (g.keep[k]) cz.push_back({uint32_t(grid.index(cloud.xyz[g.index[k]])), cloud.xyz[g.index[k]].z()});
+  std::sort(cz.begin(), cz.end());
+  for (size_t a = 0; a < cz.size();) {
+    size_t b = a;
+    while (b < cz.size() && cz[b].first == cz[a].first) ++b;
+    const size_t q = a + size_t(std::floor(quantile * double(b - a - 1)));
+    low[cz[a].first] = cz[q].second;
+    a = b;
+  }
+  return low;
+}
+
+// Floating ground: kept ground points more than `max_height` above the opened
+// low-ground surface (opening over occupied cells only) leave the ground,
+// unless the model is sure of them (p_ground >= floating_p_max).
+void drop_floating(const PointCloud& cloud, const PointLabels& pl, const GroundComponentsConfig& cfg, GroundSet& g,
+                   PostprocessReport& rep) {
+  GroundGrid grid;
+  if (!kept_ground_grid(cloud, g, cfg.dtm_cell, grid)) return;
+  std::vector<float> surface = low_ground_heights(cloud, g, grid, cfg.cell_quantile);
+  const float empty = std::numeric_limits<float>::infinity();
+  raster::opening(surface, grid.gx, grid.gy, std::max(0, int(std::round(cfg.dtm_open / cfg.dtm_cell / 2))), &empty);
+  for (size_t k = 0; k < g.index.size(); ++k) {
+    if (!g.keep[k]) continue;
+    const auto& p = cloud.xyz[g.index[k]];
+    const float s = surface[grid.index(p)];
+    const bool unsure =
+        pl.p_ground.empty() || cfg.floating_p_max >= 1.0 || pl.p_ground[g.index[k]] < cfg.floating_p_max;
+    if (std::isfinite(s) && p.z() - s > cfg.max_height && unsure) {
+      g.drop(k);
+      ++rep.ground_floating;
+    }
+  }
+}
+
+// Building or tree for the points leaving the ground class.
+void relabel_moved(const PointCloud& cloud, PointLabels& pl, const GroundComponentsConfig& cfg,
+                   const std::vector<size_t>& moved) {
+  if (moved.empty()) return;
+  if (cfg.s_decision == "nearest" || pl.p_building.empty()) {
+    for (size_t i : moved) pl.label[i] = kIgnore;  // not a candidate neighbour
+    nearest_decision(cloud, pl, moved);
+  } else {
+    for (size_t i : moved) pl.label[i] = pl.p_building[i] >= 0.5f ? kBuilding : kTree;
+  }
+}
+
 }  // namespace
 
 void ground_components(const PointCloud& cloud, PointLabels& pl, const GroundComponentsConfig& cfg,
@@ -76,146 +226,15 @@ void ground_components(const PointCloud& cloud, PointLabels& pl, const GroundCom
   const double t0 = thread_cpu_seconds();
   const size_t n = cloud.size();
   if (pl.size() != n) throw Error("ground components", "labels do not match the points");
-  std::vector<size_t> ground;
+  GroundSet g;
   for (size_t i = 0; i < n; ++i)
-    if (pl.label[i] == kGround) ground.push_back(i);
-  std::vector<size_t> moved;
-  if (!ground.empty()) {
-    // 0. Density scaling: the capture's points per m² of occupied 5 m cells
-    //    (all points, so that a few stray ground points do not read as sparse ground).
-    double cs = cfg.connect_m;
-    int min_points = cfg.min_points;
-    if (cfg.reference_density > 0) {
-      const double density = occupied_cell_density(cloud, 5.0);
-      if (density < cfg.reference_density) {
-        const double f = density / cfg.reference_density;
-        cs = cfg.connect_m / std::sqrt(f);
-        min_points = std::max(1, int(std::lround(cfg.min_points * f)));
-      }
-    }
-    // 1. Connected components of occupied cells.
-    std::unordered_map<uint64_t, int> cell_of;
-    cell_of.reserve(ground.size() / 4 + 16);
-    std::vector<std::array<int, 3>> cells;
-    std::vector<int> point_cell(ground.size());
-    for (size_t k = 0; k < ground.size(); ++k) {
-      const auto& p = cloud.xyz[ground[k]];
-      const int cx = int(std::floor(p.x() / cs)), cy = int(std::floor(p.y() / cs)), cz = int(std::floor(p.z() / cs));
-      auto [it, inserted] = cell_of.emplace(cell_key(cx, cy, cz), int(cells.size()));
-      if (inserted) cells.push_back({cx, cy, cz});
-      point_cell[k] = it->second;
-    }
-    UnionFind uf(cells.size());
-    for (size_t c = 0; c < cells.size(); ++c)
-      for (int dz = -1; dz <= 1; ++dz)
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dx = -1; dx <= 1; ++dx) {
-            if (!dx && !dy && !dz) continue;
-            auto it = cell_of.find(cell_key(cells[c][0] + dx, cells[c][1] + dy, cells[c][2] + dz));
-            if (it != cell_of.end()) uf.unite(int(c), it->second);
-          }
-    std::vector<int> comp_size(cells.size(), 0);
-    for (size_t k = 0; k < ground.size(); ++k) ++comp_size[uf.find(point_cell[k])];
-    std::vector<uint8_t> keep(ground.size(), 1);
-    for (size_t k = 0; k < ground.size(); ++k)
-      if (comp_size[uf.find(point_cell[k])] < min_points) {
-        keep[k] = 0;
-        moved.push_back(ground[k]);
-        ++rep.ground_small;
-      }
-    // 2. Floating: height above the opened lowest-ground-point surface.
-    if (cfg.floating) {
-      float minx = std::numeric_limits<float>::max(), miny = minx, maxx = -minx, maxy = -minx;
-      for (size_t k = 0; k < ground.size(); ++k) {
-        if (!keep[k]) continue;
-        const auto& p = cloud.xyz[ground[k]];
-        minx = std::min(minx, p.x());
-        miny = std::min(miny, p.y());
-        maxx = std::max(maxx, p.x());
-        maxy = std::max(maxy, p.y());
-      }
-      if (minx <= maxx) {
-        const double c = cfg.dtm_cell;
-        const int gx = int((maxx - minx) / c) + 1, gy = int((maxy - miny) / c) + 1;
-        const float inf = std::numeric_limits<float>::infinity();
-        std::vector<float> low(size_t(gx) * gy, inf);
-        auto cidx = [&](const Eigen::Vector3f& p) {
-          const int ix = std::clamp(int((p.x() - minx) / c), 0, gx - 1);
-          const int iy = std::clamp(int((p.y() - miny) / c), 0, gy - 1);
-          return size_t(iy) * gx + ix;
-        };
-        // Per cell a low-but-robust ground height: the cell's `cell_quantile`
-        // of its ground z (the minimum would follow low noise points).
-        {
-          std::vector<std::pair<uint32_t, float>> cz;
-          cz.reserve(ground.size());
-          for (size_t k = 0; k < ground.size(); ++k)
-            if (keep[k]) cz.push_back({uint32_t(cidx(cloud.xyz[ground[k]])), cloud.xyz[ground[k]].z()});
-          std::sort(cz.begin(), cz.end());
-          for (size_t a = 0; a < cz.size();) {
-            size_t b = a;
-            while (b < cz.size() && cz[b].first == cz[a].first) ++b;
-            const size_t q = a + size_t(std::floor(cfg.cell_quantile * double(b - a - 1)));
-            low[cz[a].first] = cz[q].second;
-            a = b;
-          }
-        }
-        // Opening = min filter then max filter, both over occupied cells only.
-        const int r = std::max(0, int(std::round(cfg.dtm_open / c / 2)));
-        auto filter = [&](const std::vector<float>& in, bool take_min) {
-          std::vector<float> tmp(in.size()), out(in.size());
-          // Separable: rows then columns.
-          for (int y = 0; y < gy; ++y)
-            for (int x = 0; x < gx; ++x) {
-              float best = take_min ? inf : -inf;
-              for (int k = std::max(0, x - r); k <= std::min(gx - 1, x + r); ++k) {
-                const float v = in[size_t(y) * gx + k];
-                if (std::isinf(v)) continue;
-                best = take_min ? std::min(best, v) : std::max(best, v);
-              }
-              tmp[size_t(y) * gx + x] = best;
-            }
-          for (int y = 0; y < gy; ++y)
-            for (int x = 0; x < gx; ++x) {
-              float best = take_min ? inf : -inf;
-              for (int k = std::max(0, y - r); k <= std::min(gy - 1, y + r); ++k) {
-                const float v = tmp[size_t(k) * gx + x];
-                if (std::isinf(v)) continue;
-                best = take_min ? std::min(best, v) : std::max(best, v);
-              }
-              out[size_t(y) * gx + x] = best;
-            }
-          return out;
-        };
-        std::vector<float> eroded = filter(low, true);
-        // Restrict the max filter to cells that held ground points.
-        for (size_t i = 0; i < low.size(); ++i)
-          if (std::isinf(low[i])) eroded[i] = inf;
-        std::vector<float> opened = filter(eroded, false);
-        for (size_t k = 0; k < ground.size(); ++k) {
-          if (!keep[k]) continue;
-          const auto& p = cloud.xyz[ground[k]];
-          const float s = opened[cidx(p)];
-          const bool unsure = pl.p_ground.empty() || cfg.floating_p_max >= 1.0 ||
-                              pl.p_ground[ground[k]] < cfg.floating_p_max;
-          if (std::isfinite(s) && p.z() - s > cfg.max_height && unsure) {
-            keep[k] = 0;
-            moved.push_back(ground[k]);
-            ++rep.ground_floating;
-          }
-        }
-      }
-    }
+    if (pl.label[i] == kGround) g.index.push_back(i);
+  g.keep.assign(g.index.size(), 1);
+  if (!g.index.empty()) {
+    drop_small_components(cloud, scaled_connectivity(cloud, cfg), g, rep);
+    if (cfg.floating) drop_floating(cloud, pl, cfg, g, rep);
   }
-  // 3. Building or tree for the points leaving the ground class.
-  if (!moved.empty()) {
-    if (cfg.s_decision == "nearest" || pl.p_building.empty()) {
-      for (size_t i : moved) pl.label[i] = kIgnore;  // not a candidate neighbour
-      nearest_decision(cloud, pl, moved);
-    } else {
-      for (size_t i : moved) pl.label[i] = pl.p_building[i] >= 0.5f ? kBuilding : kTree;
-    }
-  }
+  relabel_moved(cloud, pl, cfg, g.moved);
   rep.seconds_ground += thread_cpu_seconds() - t0;
 }
 

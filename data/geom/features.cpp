@@ -2,34 +2,16 @@
 
 #include <omp.h>
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+
+#include "data/geom/covariance.hpp"
 
 namespace terraseg {
 
 namespace {
 
-struct Moments {
-  // Sums of (p - q) and of its outer products, in double (shifted by the query
-  // point, so the values are small and the one-pass covariance is accurate).
-  double n = 0, sx = 0, sy = 0, sz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
-  void add(const Eigen::Vector3f& p, const Eigen::Vector3f& q) {
-    double x = double(p.x()) - q.x(), y = double(p.y()) - q.y(), z = double(p.z()) - q.z();
-    n += 1;
-    sx += x;
-    sy += y;
-    sz += z;
-    xx += x * x;
-    xy += x * y;
-    xz += x * z;
-    yy += y * y;
-    yz += y * z;
-    zz += z * z;
-  }
-};
-
-void finish(const Moments& m, double R, int min_n, Features& f, size_t i) {
+void finish(const CovarianceSums& m, double R, int min_n, Features& f, size_t i) {
   f.neighbors[i] = static_cast<uint32_t>(m.n);
   if (m.n < min_n) {
     f.valid[i] = 0;
@@ -39,33 +21,9 @@ void finish(const Moments& m, double R, int min_n, Features& f, size_t i) {
     f.roughness[i] = 0.f;
     return;
   }
-  const double inv = 1.0 / m.n;
-  Eigen::Vector3d mean(m.sx * inv, m.sy * inv, m.sz * inv);  // centroid - q
-  Eigen::Matrix3d C;
-  C(0, 0) = m.xx * inv - mean.x() * mean.x();
-  C(0, 1) = C(1, 0) = m.xy * inv - mean.x() * mean.y();
-  C(0, 2) = C(2, 0) = m.xz * inv - mean.x() * mean.z();
-  C(1, 1) = m.yy * inv - mean.y() * mean.y();
-  C(1, 2) = C(2, 1) = m.yz * inv - mean.y() * mean.z();
-  C(2, 2) = m.zz * inv - mean.z() * mean.z();
-  // Scale to unit-ish magnitude before the closed-form solver (it is
-  // scale-sensitive), then undo.
-  double s = C.cwiseAbs().maxCoeff();
-  Eigen::Vector3d ev(0, 0, 0);
-  Eigen::Vector3d e3(0, 0, 1);
-  if (s > 0) {
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-    es.computeDirect(C / s);
-    ev = es.eigenvalues() * s;  // ascending
-    e3 = es.eigenvectors().col(0);
-    double nrm = e3.norm();
-    if (!(nrm > 0.5) || !std::isfinite(nrm)) {
-      es.compute(C / s);  // iterative fallback for degenerate spectra
-      ev = es.eigenvalues() * s;
-      e3 = es.eigenvectors().col(0);
-    }
-    e3.normalize();
-  }
+  const LocalShape sh = local_shape(m);
+  const Eigen::Vector3d& ev = sh.eigenvalues;
+  Eigen::Vector3d e3 = sh.normal;
   if (e3.z() < 0) e3 = -e3;
   double l1 = std::max(ev[2], 0.0), l2 = std::max(ev[1], 0.0), l3 = std::max(ev[0], 0.0);
   f.valid[i] = 1;
@@ -75,7 +33,7 @@ void finish(const Moments& m, double R, int min_n, Features& f, size_t i) {
     f.eigenvalues[i].setZero();
   f.normal[i] = e3.cast<float>();
   f.verticality[i] = float(std::clamp(1.0 - std::abs(e3.z()), 0.0, 1.0));
-  double d = std::abs(mean.dot(e3));
+  double d = std::abs(sh.mean.dot(e3));
   f.roughness[i] = R > 0 ? float(std::clamp(d / R, 0.0, 1.0)) : 0.f;
 }
 
@@ -108,7 +66,7 @@ Features compute_features(const NeighborSearch& search, const std::vector<Eigen:
       for (long long i = 0; i < (long long)n; ++i) {
         const auto& q = queries[i];
         search.knn(q, static_cast<size_t>(cfg.knn), idx, &d2);
-        Moments m;
+        CovarianceSums m;
         for (uint32_t j : idx) m.add(search.points()[j], q);
         double R = d2.empty() ? 0.0 : std::sqrt(double(d2.back()));
         if (xy) {
@@ -125,7 +83,7 @@ Features compute_features(const NeighborSearch& search, const std::vector<Eigen:
 #pragma omp parallel for schedule(dynamic, 256) num_threads(nthreads(cfg.threads))
   for (long long i = 0; i < (long long)n; ++i) {
     const auto& q = queries[i];
-    Moments m;
+    CovarianceSums m;
     double maxd2 = 0;
     search.for_each_in_radius(q, r, [&](uint32_t, float, const Eigen::Vector3f& p) {
       m.add(p, q);

@@ -36,16 +36,21 @@ SearchBackend parse_backend(const std::string& name);
 const char* to_string(SearchBackend b);
 
 namespace detail {
+// nanoflann's view of a vector of Eigen points (any scalar); a D-dimensional
+// tree over it uses the first D coordinates (D = 2 on 3D points: xy).
+template <class Point>
 struct PointsAdaptor {
-  const std::vector<Eigen::Vector3f>* pts;
+  const std::vector<Point>* pts;
   size_t kdtree_get_point_count() const { return pts->size(); }
-  float kdtree_get_pt(size_t i, size_t d) const { return (*pts)[i][static_cast<int>(d)]; }
+  typename Point::Scalar kdtree_get_pt(size_t i, size_t d) const { return (*pts)[i][static_cast<int>(d)]; }
   template <class B>
   bool kdtree_get_bbox(B&) const { return false; }
 };
-template <int D>
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, PointsAdaptor>,
-                                                   PointsAdaptor, D, uint32_t>;
+// The one nanoflann KD-tree type of the project (NeighborSearch's kdtree
+// backend, PointKdTree).
+template <int D, class Point = Eigen::Vector3f, class Index = uint32_t>
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<
+    nanoflann::L2_Simple_Adaptor<typename Point::Scalar, PointsAdaptor<Point>>, PointsAdaptor<Point>, D, Index>;
 
 // nanoflann result set that hands every point within the radius to a callback.
 template <class F>
@@ -77,6 +82,32 @@ inline uint64_t mix64(uint64_t x) {
   return x;
 }
 }  // namespace detail
+
+// Exact k nearest neighbours over the first D coordinates of a vector of
+// Eigen points, in their own scalar: double for world coordinates (fusion),
+// where float would lose centimetres. `points` must outlive the tree.
+template <int D, class Point = Eigen::Matrix<double, D, 1>>
+class PointKdTree {
+ public:
+  using Scalar = typename Point::Scalar;
+  explicit PointKdTree(const std::vector<Point>& points, size_t leaf_size = 12)
+      : adaptor_{&points}, tree_(D, adaptor_, nanoflann::KDTreeSingleIndexAdaptorParams(leaf_size)) {}
+  PointKdTree(const PointKdTree&) = delete;
+  PointKdTree& operator=(const PointKdTree&) = delete;
+  size_t size() const { return adaptor_.pts->size(); }
+  // k nearest into idx/d2 (room for k), sorted by distance; returns the number found (<= k).
+  size_t knn(const Point& q, size_t k, size_t* idx, Scalar* d2) const {
+    return tree_.knnSearch(q.data(), k, idx, d2);
+  }
+  bool nearest(const Point& q, size_t& idx, Scalar& d2) const {
+    if (size() == 0) return false;
+    return tree_.knnSearch(q.data(), 1, &idx, &d2) == 1;
+  }
+
+ private:
+  detail::PointsAdaptor<Point> adaptor_;
+  detail::KdTree<D, Point, size_t> tree_;
+};
 
 class NeighborSearch {
  public:
@@ -133,7 +164,7 @@ class NeighborSearch {
   bool xy_only_;
   SearchBackend backend_;
   float cell_ = 1.f, inv_cell_ = 1.f;
-  detail::PointsAdaptor adaptor_;
+  detail::PointsAdaptor<Eigen::Vector3f> adaptor_;
   std::unique_ptr<detail::KdTree<3>> tree3_;
   std::unique_ptr<detail::KdTree<2>> tree2_;
   // voxel hash

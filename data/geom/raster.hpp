@@ -1,7 +1,7 @@
 // Square-window min/max filters and the grey-scale opening of a 2D raster.
-// Used by the voxelizer's DTM (data/tiles); the PMF ground filter
-// (data/label) and the floating-ground step (infer/ground_components) still
-// hold their own copies (issue 16: to be moved onto this helper).
+// The one such helper: used by the voxelizer's DTM (data/tiles), the PMF
+// ground filter (data/label) and the floating-ground step
+// (infer/ground_components).
 //
 // A raster is one value per cell, row-major: cell (row, col) is at
 // index row * cols + col. Windows are (2 radius + 1)^2 squares clipped at the

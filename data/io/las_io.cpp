@@ -527,7 +527,45 @@ class LasReader final : public PointReader {
     if (std::fread(dst, 1, n, f_) != n) throw Error(path_, std::string("cannot read ") + what);
   }
 
+  // What the public header says beyond LasHeaderInfo: sizes, counts, bounds.
+  struct RawHeader {
+    uint16_t header_size = 0;
+    uint32_t nvlr = 0;
+    uint8_t raw_fmt = 0;
+    uint64_t count = 0;
+    Eigen::Vector3d hmin, hmax;
+    uint64_t evlr_start = 0;
+    uint32_t nevlr = 0;
+  };
+  // The records that are not kept as VLRs of the cloud: laszip and extra bytes.
+  struct SpecialRecords {
+    bool laszip = false;
+    std::vector<uint8_t> laszip_vlr;
+    bool have_extra = false;
+    std::vector<uint8_t> extra_vlr;
+  };
+
+  // LAS: header, VLRs, point format, EVLRs, point records (LAS or LAZ), extra
+  // bytes, CRS, origin; then the summary header.
   void open() {
+    RawHeader raw = read_public_header();
+    LasHeaderInfo& L = hdr_.prototype.las;
+    SpecialRecords sp = read_vlrs(raw);
+    const int fmt = check_point_format(raw.raw_fmt, sp.laszip);
+    const uint64_t data_end = read_evlrs(raw, sp);
+    open_records(raw.count, data_end, sp, fmt);
+    parse_extra_bytes_all(path_, sp.have_extra ? &sp.extra_vlr : nullptr, standard_record_length(fmt),
+                          static_cast<int>(rec_len_), hdr_.prototype.extra, extra_);
+    hdr_.prototype.crs = crs_from_vlrs(L.vlrs, L.global_encoding);
+    L.valid = true;
+    choose_origin(raw.hmin, raw.hmax);
+    summarise(fmt, raw.hmin, raw.hmax);
+    if (!laz_) seek(data_offset_);
+  }
+
+  // Opens the file and reads the public header block into the prototype's
+  // LasHeaderInfo, checking signature, version, sizes, offsets, scales.
+  RawHeader read_public_header() {
     f_ = std::fopen(path_.c_str(), "rb");
     if (!f_) throw Error(path_, "cannot open: " + std::string(std::strerror(errno)));
     struct stat sb;
@@ -553,34 +591,33 @@ class LasReader final : public PointReader {
     L.generating_software = fixed_str(h + 58, 32);
     L.creation_day = ld<uint16_t>(h + 90);
     L.creation_year = ld<uint16_t>(h + 92);
-    const uint16_t header_size = ld<uint16_t>(h + 94);
+    RawHeader r;
+    r.header_size = ld<uint16_t>(h + 94);
     data_offset_ = ld<uint32_t>(h + 96);
     first_record_ = data_offset_;
-    const uint32_t nvlr = ld<uint32_t>(h + 100);
-    const uint8_t raw_fmt = h[104];
+    r.nvlr = ld<uint32_t>(h + 100);
+    r.raw_fmt = h[104];
     rec_len_ = ld<uint16_t>(h + 105);
-    uint64_t count = ld<uint32_t>(h + 107);
+    r.count = ld<uint32_t>(h + 107);
     for (int a = 0; a < 3; ++a) {
       L.scale[a] = ld<double>(h + 131 + 8 * a);
       L.offset[a] = ld<double>(h + 155 + 8 * a);
     }
-    Eigen::Vector3d hmax(ld<double>(h + 179), ld<double>(h + 195), ld<double>(h + 211));
-    Eigen::Vector3d hmin(ld<double>(h + 187), ld<double>(h + 203), ld<double>(h + 219));
+    r.hmax = Eigen::Vector3d(ld<double>(h + 179), ld<double>(h + 195), ld<double>(h + 211));
+    r.hmin = Eigen::Vector3d(ld<double>(h + 187), ld<double>(h + 203), ld<double>(h + 219));
     const size_t min_hs = L.version_minor >= 4 ? 375 : L.version_minor == 3 ? 235 : 227;
-    if (header_size < min_hs)
-      throw Error(path_, "header size " + std::to_string(header_size) + " is too small for LAS 1." +
+    if (r.header_size < min_hs)
+      throw Error(path_, "header size " + std::to_string(r.header_size) + " is too small for LAS 1." +
                              std::to_string(L.version_minor) + " (needs " + std::to_string(min_hs) + ")");
-    if (header_size > fsize_ || hn < std::min<size_t>(min_hs, sizeof h))
+    if (r.header_size > fsize_ || hn < std::min<size_t>(min_hs, sizeof h))
       throw Error(path_, "file is truncated (header runs past the end)");
-    uint64_t evlr_start = 0;
-    uint32_t nevlr = 0;
     if (L.version_minor >= 4) {
-      evlr_start = ld<uint64_t>(h + 235);
-      nevlr = ld<uint32_t>(h + 243);
+      r.evlr_start = ld<uint64_t>(h + 235);
+      r.nevlr = ld<uint32_t>(h + 243);
       uint64_t c64 = ld<uint64_t>(h + 247);
-      if (c64 != 0 || count == 0) count = c64;
+      if (c64 != 0 || r.count == 0) r.count = c64;
     }
-    if (data_offset_ < header_size) throw Error(path_, "offset to point data lies inside the header");
+    if (data_offset_ < r.header_size) throw Error(path_, "offset to point data lies inside the header");
     if (data_offset_ > fsize_)
       throw Error(path_, "file is truncated (point data should start at byte " + std::to_string(data_offset_) +
                              " of a " + std::to_string(fsize_) + "-byte file)");
@@ -591,16 +628,17 @@ class LasReader final : public PointReader {
         std::snprintf(b, sizeof b, "invalid scale/offset in the header (scale %g, offset %g)", L.scale[a], L.offset[a]);
         throw Error(path_, b);
       }
+    return r;
+  }
 
-    // VLRs.
-    bool laszip = false;
-    std::vector<uint8_t> laszip_vlr;
-    std::vector<uint8_t> extra_vlr;
-    bool have_extra = false;
-    uint64_t pos = header_size;
-    for (uint32_t k = 0; k < nvlr; ++k) {
+  // The VLRs between the header and the point data: kept in L.vlrs, except
+  // the laszip and extra-bytes records.
+  SpecialRecords read_vlrs(const RawHeader& raw) {
+    SpecialRecords sp;
+    uint64_t pos = raw.header_size;
+    for (uint32_t k = 0; k < raw.nvlr; ++k) {
       if (pos + 54 > data_offset_)
-        throw Error(path_, "VLR " + std::to_string(k) + " of " + std::to_string(nvlr) +
+        throw Error(path_, "VLR " + std::to_string(k) + " of " + std::to_string(raw.nvlr) +
                                " runs into the point data (corrupt header)");
       uint8_t vh[54];
       read_at(pos, vh, 54, "VLR header");
@@ -615,17 +653,23 @@ class LasReader final : public PointReader {
       if (len) read_at(pos + 54, v.data.data(), len, "VLR");
       pos += 54 + len;
       if (v.user_id == laz::kLaszipUserId) {
-        laszip = true;
-        laszip_vlr = v.data;
+        sp.laszip = true;
+        sp.laszip_vlr = v.data;
         continue;
       }
       if (v.user_id == "LASF_Spec" && v.record_id == 4) {
-        extra_vlr = v.data;
-        have_extra = true;
+        sp.extra_vlr = v.data;
+        sp.have_extra = true;
         continue;
       }
-      L.vlrs.push_back(std::move(v));
+      hdr_.prototype.las.vlrs.push_back(std::move(v));
     }
+    return sp;
+  }
+
+  // The point format (compression bits removed), refused unless supported and
+  // the record length holds it; sets the record layout.
+  int check_point_format(uint8_t raw_fmt, bool laszip) {
     if ((raw_fmt & 0xC0) && !laszip)
       throw Error(path_, "LAZ: compressed point format " + std::to_string(raw_fmt & 0x3F) + " without a laszip VLR");
     const int fmt = raw_fmt & 0x3F;
@@ -638,41 +682,49 @@ class LasReader final : public PointReader {
     if (rec_len_ < static_cast<size_t>(std_len))
       throw Error(path_, "point record length " + std::to_string(rec_len_) + " is shorter than point format " +
                              std::to_string(fmt) + " needs (" + std::to_string(std_len) + ")");
-    L.point_format = static_cast<uint8_t>(fmt);
+    hdr_.prototype.las.point_format = static_cast<uint8_t>(fmt);
     lay_ = layout_of(fmt);
+    return fmt;
+  }
 
-    // EVLRs (1.4).
+  // The EVLRs of LAS 1.4 (kept in L.vlrs, marked extended, except extra bytes
+  // and laszip); returns where the point data ends.
+  uint64_t read_evlrs(const RawHeader& raw, SpecialRecords& sp) {
     uint64_t data_end = fsize_;
-    if (L.version_minor >= 4 && nevlr > 0) {
-      if (evlr_start < data_offset_ || evlr_start > fsize_)
-        throw Error(path_, "EVLR start " + std::to_string(evlr_start) + " lies outside the file");
-      data_end = evlr_start;
-      uint64_t ep = evlr_start;
-      for (uint32_t k = 0; k < nevlr; ++k) {
-        uint8_t eh[60];
-        if (ep + 60 > fsize_) throw Error(path_, "file is truncated (EVLR " + std::to_string(k) + " header missing)");
-        read_at(ep, eh, 60, "EVLR header");
-        LasVlr v;
-        v.extended = true;
-        v.user_id = fixed_str(eh + 2, 16);
-        v.record_id = ld<uint16_t>(eh + 18);
-        uint64_t len = ld<uint64_t>(eh + 20);
-        v.description = fixed_str(eh + 28, 32);
-        if (len > fsize_ - ep - 60) throw Error(path_, "file is truncated (EVLR " + std::to_string(k) + " runs past the end)");
-        v.data.resize(static_cast<size_t>(len));
-        if (len) read_at(ep + 60, v.data.data(), static_cast<size_t>(len), "EVLR");
-        ep += 60 + len;
-        if (v.user_id == "LASF_Spec" && v.record_id == 4) {
-          extra_vlr = v.data;
-          have_extra = true;
-          continue;
-        }
-        if (v.user_id == "laszip encoded") continue;
-        L.vlrs.push_back(std::move(v));
+    if (hdr_.prototype.las.version_minor < 4 || raw.nevlr == 0) return data_end;
+    if (raw.evlr_start < data_offset_ || raw.evlr_start > fsize_)
+      throw Error(path_, "EVLR start " + std::to_string(raw.evlr_start) + " lies outside the file");
+    data_end = raw.evlr_start;
+    uint64_t ep = raw.evlr_start;
+    for (uint32_t k = 0; k < raw.nevlr; ++k) {
+      uint8_t eh[60];
+      if (ep + 60 > fsize_) throw Error(path_, "file is truncated (EVLR " + std::to_string(k) + " header missing)");
+      read_at(ep, eh, 60, "EVLR header");
+      LasVlr v;
+      v.extended = true;
+      v.user_id = fixed_str(eh + 2, 16);
+      v.record_id = ld<uint16_t>(eh + 18);
+      uint64_t len = ld<uint64_t>(eh + 20);
+      v.description = fixed_str(eh + 28, 32);
+      if (len > fsize_ - ep - 60) throw Error(path_, "file is truncated (EVLR " + std::to_string(k) + " runs past the end)");
+      v.data.resize(static_cast<size_t>(len));
+      if (len) read_at(ep + 60, v.data.data(), static_cast<size_t>(len), "EVLR");
+      ep += 60 + len;
+      if (v.user_id == "LASF_Spec" && v.record_id == 4) {
+        sp.extra_vlr = v.data;
+        sp.have_extra = true;
+        continue;
       }
+      if (v.user_id == "laszip encoded") continue;
+      hdr_.prototype.las.vlrs.push_back(std::move(v));
     }
-    if (laszip) {
-      const laz::LaszipVlr v = laz::parse_laszip_vlr(laszip_vlr, fmt, static_cast<int>(rec_len_), path_);
+    return data_end;
+  }
+
+  // LAZ: the chunk decoder; LAS: the point count checked against the bytes.
+  void open_records(uint64_t count, uint64_t data_end, const SpecialRecords& sp, int fmt) {
+    if (sp.laszip) {
+      const laz::LaszipVlr v = laz::parse_laszip_vlr(sp.laszip_vlr, fmt, static_cast<int>(rec_len_), path_);
       laz_ = std::make_unique<laz::LazRecordReader>(f_, path_, fsize_, data_offset_, count, v);
       first_record_ = laz_->first_record_offset();
     } else if (count > (data_end - data_offset_) / rec_len_)
@@ -680,17 +732,12 @@ class LasReader final : public PointReader {
                              " bytes, but the file holds only " + std::to_string(data_end - data_offset_) +
                              " bytes of point data (truncated file or wrong point count)");
     count_ = count;
+  }
 
-    // Extra bytes.
-    parse_extra_bytes_all(path_, have_extra ? &extra_vlr : nullptr, std_len, static_cast<int>(rec_len_),
-                          hdr_.prototype.extra, extra_);
-
-    // CRS.
-    hdr_.prototype.crs = crs_from_vlrs(L.vlrs, L.global_encoding);
-    L.valid = true;
-
-    // Origin: an integer on the file grid near the data centre (header bounds
-    // when they contain the first point, else the first point).
+  // Origin: an integer on the file grid near the data centre (header bounds
+  // when they contain the first point, else the first point).
+  void choose_origin(const Eigen::Vector3d& hmin, const Eigen::Vector3d& hmax) {
+    const LasHeaderInfo& L = hdr_.prototype.las;
     int64_t first[3] = {0, 0, 0};
     if (count_ > 0) {
       uint8_t p[12];
@@ -711,7 +758,11 @@ class LasReader final : public PointReader {
       }
       hdr_.prototype.origin[a] = L.offset[a] + L.scale[a] * static_cast<double>(o_[a]);
     }
+  }
 
+  // The file summary (CloudHeader) from what was read.
+  void summarise(int fmt, const Eigen::Vector3d& hmin, const Eigen::Vector3d& hmax) {
+    const LasHeaderInfo& L = hdr_.prototype.las;
     hdr_.format = laz_ ? FileFormat::laz : FileFormat::las;
     hdr_.point_count = count_;
     hdr_.version = std::to_string(L.version_major) + "." + std::to_string(L.version_minor);
@@ -726,7 +777,6 @@ class LasReader final : public PointReader {
     hdr_.has_intensity = true;
     hdr_.has_gps_time = lay_.gps >= 0;
     for (const auto& e : hdr_.prototype.extra) hdr_.extra_names.push_back(e.name);
-    if (!laz_) seek(data_offset_);
   }
 
   std::string path_;

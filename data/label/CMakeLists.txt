@@ -1,1 +1,1 @@
-terraseg_library(NAME label DEPS terraseg_geom OpenMP::OpenMP_CXX)
+terraseg_library(NAME label DEPS terraseg_geom terraseg_raster OpenMP::OpenMP_CXX)

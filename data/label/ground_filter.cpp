@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "data/core/error.hpp"
+#include "data/geom/raster.hpp"
 
 namespace terraseg {
 
@@ -145,27 +146,6 @@ std::vector<uint8_t> csf_ground(const std::vector<Eigen::Vector3f>& pts, const C
   return out;
 }
 
-namespace {
-// Square-window min (erode) or max (dilate) of a raster, separable.
-void morph(std::vector<double>& g, int nx, int ny, int half, bool erode) {
-  if (half <= 0) return;
-  std::vector<double> tmp(g.size());
-  auto better = [erode](double a, double b) { return erode ? std::min(a, b) : std::max(a, b); };
-  for (int j = 0; j < ny; ++j)
-    for (int i = 0; i < nx; ++i) {
-      double v = g[size_t(j) * nx + i];
-      for (int d = std::max(0, i - half); d <= std::min(nx - 1, i + half); ++d) v = better(v, g[size_t(j) * nx + d]);
-      tmp[size_t(j) * nx + i] = v;
-    }
-  for (int j = 0; j < ny; ++j)
-    for (int i = 0; i < nx; ++i) {
-      double v = tmp[size_t(j) * nx + i];
-      for (int d = std::max(0, j - half); d <= std::min(ny - 1, j + half); ++d) v = better(v, tmp[size_t(d) * nx + i]);
-      g[size_t(j) * nx + i] = v;
-    }
-}
-}  // namespace
-
 PmfRaster::PmfRaster(double x0, double y0, double c, double x1, double y1) : xmin(x0), ymin(y0), cell(c) {
   const long long nxl = static_cast<long long>(std::floor((x1 - x0) / c)) + 1;
   const long long nyl = static_cast<long long>(std::floor((y1 - y0) / c)) + 1;
@@ -198,8 +178,7 @@ void PmfRaster::to_thresholds(const PmfConfig& cfg) {
     double dh = k == 0 ? cfg.initial_distance
                        : std::min(cfg.slope * (w - prev_w) + cfg.initial_distance, cfg.max_distance);
     int half = int(std::lround((w / cell - 1.0) / 2.0));
-    morph(surf, nx, ny, half, true);
-    morph(surf, nx, ny, half, false);
+    raster::opening(surf, nx, ny, half);
     for (size_t c = 0; c < z.size(); ++c) z[c] = std::min(z[c], surf[c] + dh);
     prev_w = w;
   }

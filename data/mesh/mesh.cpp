@@ -420,10 +420,9 @@ bool shift_obj_vertices(const std::string& text, std::string& out, Eigen::Vector
   return true;
 }
 
-Mesh read_assimp(const std::string& path, MeshFormat fmt, const MeshReadOptions& opt) {
-  if (!fs::exists(path)) throw Error(path, "file not found");
-  Assimp::Importer imp;
-  Eigen::Vector3d origin(0, 0, 0);
+// Reads the file into `imp` (an OBJ with large coordinates shifted to a local
+// `origin` first, so that assimp's floats keep their precision).
+const aiScene* import_scene(Assimp::Importer& imp, const std::string& path, MeshFormat fmt, Eigen::Vector3d& origin) {
   if (fmt == MeshFormat::obj) {
     auto bytes = read_bytes(path, "mesh file");
     std::string text(bytes.begin(), bytes.end()), shifted;
@@ -440,52 +439,76 @@ Mesh read_assimp(const std::string& path, MeshFormat fmt, const MeshReadOptions&
     while (!e.empty() && (e.back() == '\n' || e.back() == '\r')) e.pop_back();
     throw Error(path, "cannot read mesh: " + e);
   }
-  Mesh m;
-  m.origin = origin;
-  const fs::path dir = fs::path(path).parent_path();
-  // textures
-  std::map<std::string, int> tex_index;
-  auto texture_for = [&](const std::string& ref, const std::string& mat_name) -> int {
-    auto it = tex_index.find(ref);
-    if (it != tex_index.end()) return it->second;
+  return sc;
+}
+
+// An assimp texture: embedded compressed (width = byte count), embedded raw
+// texels, or none.
+Texture embedded_texture(const aiScene* sc, const std::string& path, const std::string& ref) {
+  int k = std::atoi(ref.c_str() + 1);
+  if (k < 0 || unsigned(k) >= sc->mNumTextures) throw Error(path, "bad embedded texture reference " + ref);
+  const aiTexture* at = sc->mTextures[k];
+  if (at->mHeight == 0)
+    return decode_texture(reinterpret_cast<const uint8_t*>(at->pcData), at->mWidth, path + "#" + ref);
+  Texture t;
+  t.name = path + "#" + ref;
+  t.width = int(at->mWidth);
+  t.height = int(at->mHeight);
+  t.rgba.resize(size_t(t.width) * t.height * 4);
+  for (size_t i = 0; i < size_t(t.width) * t.height; ++i) {
+    const aiTexel& x = at->pcData[i];
+    t.rgba[i * 4] = x.r;
+    t.rgba[i * 4 + 1] = x.g;
+    t.rgba[i * 4 + 2] = x.b;
+    t.rgba[i * 4 + 3] = x.a;
+  }
+  return t;
+}
+
+// The mesh's textures, loaded once per reference ("*k" embedded, else a file
+// next to the mesh); -1 for a missing file (unless textures are required).
+class AssimpTextures {
+ public:
+  AssimpTextures(const aiScene* sc, const std::string& path, const MeshReadOptions& opt, Mesh& m)
+      : sc_(sc), path_(path), dir_(fs::path(path).parent_path()), opt_(opt), m_(m) {}
+  int operator()(const std::string& ref, const std::string& mat_name) {
+    auto it = index_.find(ref);
+    if (it != index_.end()) return it->second;
     Texture t;
-    if (!ref.empty() && ref[0] == '*') {  // embedded
-      int k = std::atoi(ref.c_str() + 1);
-      if (k < 0 || unsigned(k) >= sc->mNumTextures) throw Error(path, "bad embedded texture reference " + ref);
-      const aiTexture* at = sc->mTextures[k];
-      if (at->mHeight == 0) {
-        t = decode_texture(reinterpret_cast<const uint8_t*>(at->pcData), at->mWidth, path + "#" + ref);
-      } else {
-        t.name = path + "#" + ref;
-        t.width = int(at->mWidth);
-        t.height = int(at->mHeight);
-        t.rgba.resize(size_t(t.width) * t.height * 4);
-        for (size_t i = 0; i < size_t(t.width) * t.height; ++i) {
-          const aiTexel& x = at->pcData[i];
-          t.rgba[i * 4] = x.r;
-          t.rgba[i * 4 + 1] = x.g;
-          t.rgba[i * 4 + 2] = x.b;
-          t.rgba[i * 4 + 3] = x.a;
-        }
-      }
+    if (!ref.empty() && ref[0] == '*') {
+      t = embedded_texture(sc_, path_, ref);
     } else {
       std::string r = ref;
       std::replace(r.begin(), r.end(), '\\', '/');
-      fs::path p = fs::path(r).is_absolute() ? fs::path(r) : dir / r;
+      fs::path p = fs::path(r).is_absolute() ? fs::path(r) : dir_ / r;
       if (!fs::exists(p)) {
-        if (opt.require_textures)
-          throw Error(path, "texture '" + ref + "' of material '" + mat_name + "' not found (looked for " +
-                                p.string() + ")");
-        log::warn(path + ": texture '" + ref + "' not found; material '" + mat_name + "' uses its base colour");
-        tex_index[ref] = -1;
+        if (opt_.require_textures)
+          throw Error(path_, "texture '" + ref + "' of material '" + mat_name + "' not found (looked for " +
+                                 p.string() + ")");
+        log::warn(path_ + ": texture '" + ref + "' not found; material '" + mat_name + "' uses its base colour");
+        index_[ref] = -1;
         return -1;
       }
       t = load_texture_file(p.string());
     }
-    m.textures.push_back(std::move(t));
-    tex_index[ref] = int(m.textures.size()) - 1;
-    return tex_index[ref];
-  };
+    m_.textures.push_back(std::move(t));
+    index_[ref] = int(m_.textures.size()) - 1;
+    return index_[ref];
+  }
+
+ private:
+  const aiScene* sc_;
+  const std::string& path_;
+  const fs::path dir_;
+  const MeshReadOptions& opt_;
+  Mesh& m_;
+  std::map<std::string, int> index_;
+};
+
+// The scene's materials into m.materials (with their textures); returns, per
+// material, whether it is assimp's stand-in for files without one.
+std::vector<bool> read_materials(const aiScene* sc, const std::string& path, const MeshReadOptions& opt, Mesh& m) {
+  AssimpTextures texture_for(sc, path, opt, m);
   std::vector<bool> default_material(sc->mNumMaterials, false);
   for (unsigned i = 0; i < sc->mNumMaterials; ++i) {
     const aiMaterial* am = sc->mMaterials[i];
@@ -508,6 +531,12 @@ Mesh read_assimp(const std::string& path, MeshFormat fmt, const MeshReadOptions&
     if (mat.name == AI_DEFAULT_MATERIAL_NAME && mat.texture < 0) default_material[i] = true;
     m.materials.push_back(mat);
   }
+  return default_material;
+}
+
+// Appends every aiMesh (one face group each): vertices with colours and UVs
+// when any mesh has them, triangles with their material and group.
+void append_meshes(const aiScene* sc, const std::vector<bool>& default_material, Mesh& m) {
   bool any_color = false, any_uv = false;
   for (unsigned k = 0; k < sc->mNumMeshes; ++k) {
     any_color |= sc->mMeshes[k]->HasVertexColors(0);
@@ -549,6 +578,15 @@ Mesh read_assimp(const std::string& path, MeshFormat fmt, const MeshReadOptions&
       m.face_group.push_back(gi.first->second);
     }
   }
+}
+
+Mesh read_assimp(const std::string& path, MeshFormat fmt, const MeshReadOptions& opt) {
+  if (!fs::exists(path)) throw Error(path, "file not found");
+  Assimp::Importer imp;
+  Mesh m;
+  const aiScene* sc = import_scene(imp, path, fmt, m.origin);
+  const std::vector<bool> default_material = read_materials(sc, path, opt, m);
+  append_meshes(sc, default_material, m);
   // A PLY or untextured OBJ has assimp's default material only: keep it, it is harmless.
   if (m.faces.empty()) throw Error(path, "mesh has no triangles");
   m.validate(path);

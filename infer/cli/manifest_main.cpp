@@ -6,6 +6,7 @@
 
 #include "data/cli/cli_util.hpp"
 #include "data/core/log.hpp"
+#include "data/core/output_paths.hpp"
 #include "infer/manifest.hpp"
 
 using namespace terraseg;
@@ -33,6 +34,7 @@ int main(int argc, char** argv) {
     if (!dir.empty())
       for (const auto& m : find_manifests(dir)) manifests.push_back(m);
     if (manifests.empty()) throw Error(dir.empty() ? "terraseg-manifest" : dir, "no manifest-*.json to merge");
+    check_outputs(manifests, {merged});
     const MergeReport r = merge_manifests(manifests, verify);
     if (!merged.empty()) write_manifest(r.merged, merged);
     size_t ok = 0;
