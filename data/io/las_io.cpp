@@ -606,12 +606,41 @@ class LasWriter final : public PointWriter {
   }
 
  private:
+  // Point format, version, grid, records, layout; then the file is opened
+  // and the header and VLRs written.
   void init(const PointCloud& proto) {
     inited_ = true;
-    const std::string& path = path_;
-    const WriteOptions& opt = opt_;
+    const int fmt = choose_format(proto);
+    choose_grid(proto, fmt);
+    std::vector<LasVlr> recs = records_of(proto);
+    std_len_ = standard_record_length(fmt);
+    rec_len_ = std_len_;
+    if (!proto.extra.empty()) recs.push_back(extra_bytes_record(proto.extra));
+    if (rec_len_ > 65535) throw Error(path_, "too many extra dimensions for a LAS record");
+    place_records(std::move(recs));
+    const std::string lp = lower(path_);
+    if (lp.size() >= 4 && lp.compare(lp.size() - 4, 4, ".laz") == 0) {  // LAZ: records go to the chunk encoder
+      laz_ = std::make_unique<laz::LazRecordWriter>(fmt, rec_len_, opt_.laz_chunk_size);
+      LasVlr z;
+      z.user_id = laz::kLaszipUserId;
+      z.record_id = laz::kLaszipRecordId;
+      z.description = "terraseg LAZ";
+      z.data = laz::serialize_laszip_vlr(laz_->vlr());
+      vlrs_.push_back(std::move(z));
+    }
+    header_size_ = minor_ >= 4 ? 375 : minor_ == 3 ? 235 : 227;
+    uint64_t off = header_size_;
+    for (const auto& v : vlrs_) off += 54 + v.data.size();
+    if (off > 0xFFFFFFFFull) throw Error(path_, "VLRs too large");
+    data_offset_ = static_cast<uint32_t>(off);
+    open_and_write_head();
+  }
+
+  // The point format (asked for, else the source's, else 6/7/8 by the
+  // columns) and the version that holds it; sets the record layout.
+  int choose_format(const PointCloud& proto) {
     const LasHeaderInfo& L = proto.las;
-    int fmt = opt.las_point_format;
+    int fmt = opt_.las_point_format;
     if (fmt < 0) {
       if (L.valid)
         fmt = L.point_format;
@@ -619,21 +648,28 @@ class LasWriter final : public PointWriter {
         fmt = !proto.nir.empty() ? 8 : !proto.rgb.empty() ? 7 : 6;
     }
     if (!format_supported(fmt))
-      throw Error(path, "cannot write point format " + std::to_string(fmt) + " (supported: 0-3, 6-8)");
+      throw Error(path_, "cannot write point format " + std::to_string(fmt) + " (supported: 0-3, 6-8)");
     lay_ = layout_of(fmt);
-    minor_ = L.valid ? L.version_minor : opt.las_version_minor;
+    minor_ = L.valid ? L.version_minor : opt_.las_version_minor;
     // LAS 1.0/1.1 headers are kept for formats 0-1 read from such files (same 227-byte layout);
     // formats 2-3 need 1.2.
     if (minor_ < 2 && !(L.valid && fmt <= 1)) minor_ = 2;
     if (minor_ > 4) minor_ = 4;
     if (fmt >= 6) minor_ = 4;
+    return fmt;
+  }
+
+  // Scale and offset (the source's grid, else the asked scale around the
+  // rounded origin) and the global encoding bits.
+  void choose_grid(const PointCloud& proto, int fmt) {
+    const LasHeaderInfo& L = proto.las;
     if (L.valid) {
       scale_ = L.scale;
       offset_ = L.offset;
     } else {
-      if (!(opt.las_scale > 0) || !std::isfinite(opt.las_scale))
-        throw Error(path, "LAS scale must be positive");
-      scale_ = Eigen::Vector3d::Constant(opt.las_scale);
+      if (!(opt_.las_scale > 0) || !std::isfinite(opt_.las_scale))
+        throw Error(path_, "LAS scale must be positive");
+      scale_ = Eigen::Vector3d::Constant(opt_.las_scale);
       for (int a = 0; a < 3; ++a) offset_[a] = std::isfinite(proto.origin[a]) ? std::round(proto.origin[a]) : 0.0;
     }
     src_degrees_ = L.valid && L.point_format < 6;
@@ -642,8 +678,12 @@ class LasWriter final : public PointWriter {
     if (minor_ >= 4 && fmt >= 6) global_encoding_ |= 16;  // WKT required for formats 6-10
     if (minor_ < 4) global_encoding_ &= ~uint16_t(16);
     head_src_ = L;
+  }
 
-    // Records.
+  // The source's records (not its extra bytes or laszip records), and the CRS
+  // as a WKT record, or as GeoTIFF keys when it has no WKT.
+  std::vector<LasVlr> records_of(const PointCloud& proto) {
+    const LasHeaderInfo& L = proto.las;
     std::vector<LasVlr> recs;
     bool have_wkt = false;
     if (L.valid)
@@ -664,37 +704,43 @@ class LasWriter final : public PointWriter {
     }
     if (!L.valid && proto.crs.wkt.empty())  // a CRS kept as GeoTIFF keys only (e.g. user-defined)
       for (auto& g : geotiff_vlrs(proto.crs)) recs.push_back(std::move(g));
-    std_len_ = standard_record_length(fmt);
-    rec_len_ = std_len_;
-    if (!proto.extra.empty()) {
-      LasVlr eb;
-      eb.user_id = "LASF_Spec";
-      eb.record_id = 4;
-      eb.description = "Extra bytes";
-      eb.data.assign(192 * proto.extra.size(), 0);
-      for (size_t k = 0; k < proto.extra.size(); ++k) {
-        const ExtraDim& e = proto.extra[k];
-        int type = (e.las_type >= 1 && e.las_type <= 10) ? e.las_type : 10;
-        uint8_t* d = eb.data.data() + 192 * k;
-        d[2] = static_cast<uint8_t>(type);
-        bool sc = e.scale != 1.0 && std::isfinite(e.scale) && e.scale != 0.0;
-        bool of = e.offset != 0.0 && std::isfinite(e.offset);
-        d[3] = static_cast<uint8_t>((sc ? 8 : 0) | (of ? 16 : 0));
-        put_str(d + 4, 32, e.name);
-        if (sc) st(d + 112, e.scale);
-        if (of) st(d + 136, e.offset);
-        put_str(d + 160, 32, e.description);
-        extras_.push_back({e.name, type, sc ? e.scale : 1.0, of ? e.offset : 0.0});
-        rec_len_ += kExtraTypeSize[type];
-      }
-      recs.push_back(std::move(eb));
+    return recs;
+  }
+
+  // The extra-bytes record of the extra dimensions; adds their bytes to the
+  // record length and fills extras_.
+  LasVlr extra_bytes_record(const std::vector<ExtraDim>& extra) {
+    LasVlr eb;
+    eb.user_id = "LASF_Spec";
+    eb.record_id = 4;
+    eb.description = "Extra bytes";
+    eb.data.assign(192 * extra.size(), 0);
+    for (size_t k = 0; k < extra.size(); ++k) {
+      const ExtraDim& e = extra[k];
+      int type = (e.las_type >= 1 && e.las_type <= 10) ? e.las_type : 10;
+      uint8_t* d = eb.data.data() + 192 * k;
+      d[2] = static_cast<uint8_t>(type);
+      bool sc = e.scale != 1.0 && std::isfinite(e.scale) && e.scale != 0.0;
+      bool of = e.offset != 0.0 && std::isfinite(e.offset);
+      d[3] = static_cast<uint8_t>((sc ? 8 : 0) | (of ? 16 : 0));
+      put_str(d + 4, 32, e.name);
+      if (sc) st(d + 112, e.scale);
+      if (of) st(d + 136, e.offset);
+      put_str(d + 160, 32, e.description);
+      extras_.push_back({e.name, type, sc ? e.scale : 1.0, of ? e.offset : 0.0});
+      rec_len_ += kExtraTypeSize[type];
     }
-    if (rec_len_ > 65535) throw Error(path, "too many extra dimensions for a LAS record");
+    return eb;
+  }
+
+  // VLRs or EVLRs (1.4: extended or larger than a VLR holds; before 1.4 a
+  // record too large for a VLR is dropped with a warning).
+  void place_records(std::vector<LasVlr> recs) {
     for (auto& v : recs) {
       bool as_evlr = v.extended || v.data.size() > 65535;
       if (as_evlr && minor_ < 4) {
         if (v.data.size() > 65535) {
-          log::warn(path + ": dropping record " + v.user_id + "/" + std::to_string(v.record_id) +
+          log::warn(path_ + ": dropping record " + v.user_id + "/" + std::to_string(v.record_id) +
                     " (too large for a LAS 1." + std::to_string(minor_) + " VLR)");
           continue;
         }
@@ -703,24 +749,11 @@ class LasWriter final : public PointWriter {
       v.extended = as_evlr;
       (as_evlr ? evlrs_ : vlrs_).push_back(std::move(v));
     }
-    const std::string lp = lower(path);
-    if (lp.size() >= 4 && lp.compare(lp.size() - 4, 4, ".laz") == 0) {  // LAZ: records go to the chunk encoder
-      laz_ = std::make_unique<laz::LazRecordWriter>(fmt, rec_len_, opt.laz_chunk_size);
-      LasVlr z;
-      z.user_id = laz::kLaszipUserId;
-      z.record_id = laz::kLaszipRecordId;
-      z.description = "terraseg LAZ";
-      z.data = laz::serialize_laszip_vlr(laz_->vlr());
-      vlrs_.push_back(std::move(z));
-    }
-    header_size_ = minor_ >= 4 ? 375 : minor_ == 3 ? 235 : 227;
-    uint64_t off = header_size_;
-    for (const auto& v : vlrs_) off += 54 + v.data.size();
-    if (off > 0xFFFFFFFFull) throw Error(path, "VLRs too large");
-    data_offset_ = static_cast<uint32_t>(off);
+  }
 
+  void open_and_write_head() {
     f_ = std::fopen(out_.temp_path().c_str(), "wb");
-    if (!f_) throw Error(path, "cannot create output: " + std::string(std::strerror(errno)));
+    if (!f_) throw Error(path_, "cannot create output: " + std::string(std::strerror(errno)));
     std::setvbuf(f_, nullptr, _IOFBF, 1 << 20);
     try {
       write_head();
