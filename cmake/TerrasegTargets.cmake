@@ -1,10 +1,11 @@
 # Helpers so that every folder is a library with thin CLI mains.
 #
-# terraseg_library(NAME <name> [SOURCES <files...>] DEPS <libs...>)
+# terraseg_library(NAME <name> [SOURCES <files...>] [NO_MAINS] DEPS <libs...>)
 #   builds lib terraseg_<name> from SOURCES (default: <folder>/*.cpp, not cli/), and one
-#   binary terraseg-<x> per <folder>/cli/<x>_main.cpp (underscores become dashes).
+#   binary terraseg-<x> per <folder>/cli/<x>_main.cpp (underscores become dashes) unless
+#   NO_MAINS (the folder then declares its binaries with terraseg_binary).
 function(terraseg_library)
-  cmake_parse_arguments(TL "" "NAME" "DEPS;SOURCES" ${ARGN})
+  cmake_parse_arguments(TL "NO_MAINS" "NAME" "DEPS;SOURCES" ${ARGN})
   if(TL_SOURCES)
     set(_srcs ${TL_SOURCES})
   else()
@@ -14,6 +15,9 @@ function(terraseg_library)
   target_include_directories(terraseg_${TL_NAME} PUBLIC ${CMAKE_SOURCE_DIR})
   target_compile_options(terraseg_${TL_NAME} PRIVATE -Wall -Wextra -Wno-unused-parameter)
   target_link_libraries(terraseg_${TL_NAME} PUBLIC ${TL_DEPS})
+  if(TL_NO_MAINS)
+    return()
+  endif()
   file(GLOB _mains CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*_main.cpp)
   foreach(_m ${_mains})
     get_filename_component(_n ${_m} NAME_WE)

@@ -9,7 +9,8 @@
 #   experiments/icp_variants.sh [BUILD_DIR] [OUT_DIR] [REPEATS]
 # The pair is the Montpellier benchmark of experiments/fusion_bench.sh (six
 # tiles, UAV crop 70 x 50 m; offset 5/5/1 m, yaw 3 deg, bowl 1 m); set PAIR_ARGS
-# to generate another one (terraseg-bench-fusion generate options).
+# to generate another one (terraseg-bench-fusion generate options), GEN_BIN to
+# generate and evaluate with another build's terraseg-bench-fusion.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 B=${1:-build}/bin
@@ -20,10 +21,10 @@ M=../shared/data/real/montpellier
 PAIR_ARGS=${PAIR_ARGS:-"--uav-source $M/77050_627755.las $M/77050_627760.las $M/77055_627755.las $M/77055_627760.las
   $M/77060_627755.las $M/77060_627760.las --crop-center 770575 6277550 --crop-size 70 50 --offset 5 5 1 --yaw 3
   --bowl 1.0 --uav-noise 0.02 --city-density 1 --city-noise 0.05 --seed 1"}
-mkdir -p "$OUT"
+mkdir -p "$OUT/pair"
 echo "load before: $(uptime)"
 # shellcheck disable=SC2086
-"$B/terraseg-bench-fusion" generate $PAIR_ARGS --out "$OUT/pair" 2>&1 | tail -1
+"${GEN_BIN:-$B}/terraseg-bench-fusion" generate $PAIR_ARGS --out "$OUT/pair" 2>&1 | tail -1
 median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}'; }
 printf '\n| ICP in the rigid stages | RMSE (m) | fuse() s, median of %s | CPU s (user+sys), median | time / default |\n' "$REPEATS"
 printf '|---|---|---|---|---|\n'
@@ -39,7 +40,7 @@ for v in default pcl_point_to_plane pcl_gicp; do
     python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["seconds"]["fuse"])' "$OUT/$v.json" >> "$OUT/$v.secs"
     awk '{print $1 + $2}' "$OUT/$v.time" >> "$OUT/$v.cpu"
   done
-  rmse=$("$B/terraseg-bench-fusion" evaluate --truth "$OUT/pair/truth.las" --corrected "$OUT/$v.uav.las" |
+  rmse=$("${GEN_BIN:-$B}/terraseg-bench-fusion" evaluate --truth "$OUT/pair/truth.las" --corrected "$OUT/$v.uav.las" |
     sed -E 's/.* rmse ([0-9.]+) .*/\1/')
   s=$(median < "$OUT/$v.secs"); c=$(median < "$OUT/$v.cpu")
   [ -z "$base" ] && base=$s

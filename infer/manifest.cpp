@@ -8,7 +8,7 @@
 
 #include "data/core/atomic_file.hpp"
 #include "data/core/error.hpp"
-#include "model/checkpoint.hpp"
+#include "data/core/digest.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;

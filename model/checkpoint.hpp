@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "data/core/classes.hpp"
+#include "data/core/digest.hpp"
 #include "data/tiles/voxel.hpp"
 #include "model/features_norm.hpp"
 #include "model/net_config.hpp"
@@ -46,8 +47,7 @@ CheckpointMeta read_meta(const std::string& path);
 // temp folder replaces `dir` by rename (an existing `dir` is replaced).
 void write_folder_atomically(const std::string& dir, const std::function<void(const std::string&)>& fill);
 
-// Digest of files (FNV-1a 64 over bytes, hex), "fnv1a64:<hex>".
-std::string digest_files(const std::vector<std::string>& paths);
+// digest_files(): data/core/digest.hpp (included above).
 // `git rev-parse HEAD` of the source tree this binary was built from (at
 // build time), or "unknown" when it was not a git checkout.
 std::string git_revision();

@@ -2,7 +2,8 @@
 """Code lines (non-blank, not comment-only) of each library target, and its
 share of all library code. A target's sources are its folder's .cpp/.hpp
 files (a flat data/ is one terraseg_data), without the binaries' mains (*/cli/*_main.cpp); data/cli's helpers are
-terraseg_cli, data/geom/raster.* terraseg_raster, data/tiles/voxel.* terraseg_voxel.
+terraseg_cli, data/geom/raster.* terraseg_raster, data/tiles/voxel.* terraseg_voxel,
+infer/manifest.* terraseg_manifest.
 Usage: scripts/library_sizes.py [--max-share PCT] [ROOT]  (exit 1 above PCT)
 """
 import os
@@ -25,6 +26,8 @@ def target_of(rel):
         if rel.startswith("data/tiles/voxel."):
             return "terraseg_voxel"
         return "terraseg_" + parts[1]
+    if rel.startswith("infer/manifest."):
+        return "terraseg_manifest"
     return "terraseg_" + parts[0]
 
 
