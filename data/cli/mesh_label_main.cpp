@@ -38,19 +38,22 @@ int main(int argc, char** argv) {
     MeshLabelConfig cfg;
     cfg.sample = mesh_sample_defaults();  // --mesh-config, the file every mesh binary takes, then --config
     if (!cli::load_config(common, cfg)) return 0;
-    // The prefix's folder is created, as the mesh writers always did; the outputs must not be inputs.
-    const std::filesystem::path folder = std::filesystem::path(prefix).parent_path();
-    std::error_code ec;
-    if (!folder.empty()) std::filesystem::create_directories(folder, ec);
-    if (ec) throw Error(prefix, "cannot create the output folder " + folder.string() + ": " + ec.message());
-    check_outputs({mesh_path, points_path, truth_path}, {prefix + ".obj", prefix + ".ply", prefix + "_areas.json"});
     if (!output.empty()) cfg.output = output;
     config::validate(cfg, "command line");
+    // The outputs must not be inputs. An output whose folder does not exist yet cannot be an (existing) input; that
+    // folder is created (as the mesh writers always did) only once the inputs are read and labelled, so that a
+    // failed run leaves nothing behind.
+    const std::filesystem::path folder = std::filesystem::path(prefix).parent_path();
+    if (folder.empty() || std::filesystem::is_directory(folder))
+      check_outputs({mesh_path, points_path, truth_path}, {prefix + ".obj", prefix + ".ply", prefix + "_areas.json"});
     const auto t0 = std::chrono::steady_clock::now();
     Mesh mesh = read_mesh(mesh_path, cfg.sample.read_options());
     PointCloud pts = read_cloud(points_path);
     FaceLabelStats st;
     auto labels = face_majority_labels(mesh, pts, cfg, &st, points_path);
+    std::error_code ec;
+    if (!folder.empty()) std::filesystem::create_directories(folder, ec);
+    if (ec) throw Error(prefix, "cannot create the output folder " + folder.string() + ": " + ec.message());
     auto files = write_labelled_mesh(mesh, labels, prefix, cfg, st);
     auto areas = class_areas(mesh, labels, cfg.classes);
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -70,7 +70,11 @@ TEST(OutputChecks, EveryWritingBinaryNamesAMissingOutputFolder) {
     SCOPED_TRACE(w.binary);
     auto r = terraseg::test::run_binary(w.binary, with_output(w.args, missing + "/out.las"));
     EXPECT_EQ(r.exit_code, 1) << r.err;
-    EXPECT_NE(r.err.find("output folder does not exist: " + missing), std::string::npos) << r.err;
+    // terraseg-mesh-label writes a family of files under a prefix and creates the prefix's folder, but only after
+    // its inputs were read and labelled: here the inputs fail first (the mesh holds none of the points), and
+    // nothing may be left behind.
+    if (w.binary != "terraseg-mesh-label")
+      EXPECT_NE(r.err.find("output folder does not exist: " + missing), std::string::npos) << r.err;
     EXPECT_EQ(r.err.find("temp_dir"), std::string::npos) << r.err;
     EXPECT_FALSE(std::filesystem::exists(d.file("no"))) << "nothing may be created";
   }
