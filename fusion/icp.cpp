@@ -211,6 +211,172 @@ void evaluate_fit(const std::vector<Eigen::Vector3d>& src, const IcpTarget& targ
   r.target_points = target.size();
 }
 
+namespace {
+// The fixed inputs of one run of the own variants: the (subsampled) source,
+// the variant's target normals or covariances, and the unknowns estimated.
+struct IcpProblem {
+  std::vector<Eigen::Vector3d> src;
+  int variant = 0;  // 0 point_to_point, 1 point_to_plane, 2 gicp
+  const std::vector<Eigen::Vector3d>* normals = nullptr;  // point_to_plane
+  const std::vector<Eigen::Matrix3d>* tcovs = nullptr;    // gicp: target
+  std::vector<Eigen::Matrix3d> scovs;                     // gicp: source
+  std::vector<int> free;  // indices into (rx, ry, rz, tx, ty, tz)
+};
+
+IcpProblem prepare_problem(const std::vector<Eigen::Vector3d>& source_in, const IcpTarget& target, const IcpConfig& cfg,
+                           const std::string& where) {
+  IcpProblem p;
+  p.src = subsample(source_in, cfg.max_source_points, 42);
+  p.variant = cfg.variant == "point_to_point" ? 0 : cfg.variant == "point_to_plane" ? 1 : 2;
+  if (p.variant == 1) p.normals = &target.normals(cfg.neighbours);
+  if (p.variant == 2) {
+    p.tcovs = &target.covariances(cfg.neighbours);
+    IcpTarget s(p.src);
+    p.scovs = gicp_covs(s, cfg.neighbours);
+  }
+  p.free = cfg.dof == "z" ? std::vector<int>{5} : cfg.dof == "z_tilt" ? std::vector<int>{0, 1, 5} : std::vector<int>{0, 1, 2, 3, 4, 5};
+  if (p.variant == 0 && p.free.size() != 6)
+    throw Error(where, "ICP dof '" + cfg.dof + "' needs variant point_to_plane or gicp (point_to_point is closed-form)");
+  return p;
+}
+
+// corr[i] = the nearest target point of active source point i under T within
+// dmax, or -1; returns how many were found.
+size_t find_correspondences(const IcpProblem& p, const std::vector<size_t>& act, const IcpTarget& target,
+                            const Eigen::Matrix4d& T, double dmax, std::vector<long>& corr) {
+  const Eigen::Matrix3d R = T.block<3, 3>(0, 0);
+  const Eigen::Vector3d t = T.block<3, 1>(0, 3);
+#pragma omp parallel for schedule(static)
+  for (long a = 0; a < long(act.size()); ++a) {
+    const size_t i = act[size_t(a)];
+    size_t j;
+    double d2;
+    corr[i] = (target.nearest(R * p.src[i] + t, j, d2) && d2 <= dmax * dmax) ? long(j) : -1;
+  }
+  size_t nvalid = 0;
+  for (size_t i : act) nvalid += corr[i] >= 0;
+  return nvalid;
+}
+
+// point_to_point: weighted Kabsch (closed form), kernel weights on the distances.
+Eigen::Matrix4d kabsch_update(const IcpProblem& p, const std::vector<size_t>& act, const std::vector<long>& corr,
+                              const IcpTarget& target, const Eigen::Matrix4d& T, const std::string& kernel, double kscale,
+                              const std::string& where) {
+  const Eigen::Matrix3d R = T.block<3, 3>(0, 0);
+  const Eigen::Vector3d t = T.block<3, 1>(0, 3);
+  std::vector<double> w(p.src.size(), 0.0);
+  double wsum = 0;
+  Eigen::Vector3d ps = Eigen::Vector3d::Zero(), qs = Eigen::Vector3d::Zero();
+  for (size_t i : act) {
+    if (corr[i] < 0) continue;
+    Eigen::Vector3d pt = R * p.src[i] + t;
+    const Eigen::Vector3d& q = target.points()[size_t(corr[i])];
+    w[i] = kernel_weight(kernel, (pt - q).norm(), kscale);
+    wsum += w[i];
+    ps += w[i] * pt;
+    qs += w[i] * q;
+  }
+  if (wsum <= 0) throw Error(where, "ICP: every correspondence was rejected by the robust kernel");
+  ps /= wsum;
+  qs /= wsum;
+  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+  for (size_t i : act) {
+    if (w[i] <= 0) continue;
+    Eigen::Vector3d pt = R * p.src[i] + t - ps;
+    H += w[i] * pt * (target.points()[size_t(corr[i])] - qs).transpose();
+  }
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
+  Eigen::Matrix3d dR = svd.matrixV() * D * svd.matrixU().transpose();
+  Eigen::Matrix4d dT = Eigen::Matrix4d::Identity();
+  dT.block<3, 3>(0, 0) = dR;
+  dT.block<3, 1>(0, 3) = qs - dR * ps;
+  return dT;
+}
+
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+
+// Normal equations H x = -b of the point_to_plane / gicp residuals for a
+// left-multiplied increment (w, t): p' = p + w x p + t. Summed in fixed chunks,
+// so the result is the same for any thread count.
+void normal_equations(const IcpProblem& p, const std::vector<size_t>& act, const std::vector<long>& corr,
+                      const IcpTarget& target, const Eigen::Matrix4d& T, const std::string& kernel, double kscale,
+                      Matrix6d& H, Vector6d& b) {
+  const Eigen::Matrix3d R = T.block<3, 3>(0, 0);
+  const Eigen::Vector3d t = T.block<3, 1>(0, 3);
+  const size_t m = act.size();
+  std::vector<Matrix6d> Hc(kChunks, Matrix6d::Zero());
+  std::vector<Vector6d> bc(kChunks, Vector6d::Zero());
+#pragma omp parallel for schedule(dynamic)
+  for (long c = 0; c < long(kChunks); ++c) {
+    size_t lo = m * size_t(c) / kChunks, hi = m * size_t(c + 1) / kChunks;
+    Matrix6d& Hk = Hc[size_t(c)];
+    Vector6d& bk = bc[size_t(c)];
+    for (size_t a = lo; a < hi; ++a) {
+      const size_t i = act[a];
+      if (corr[i] < 0) continue;
+      Eigen::Vector3d pt = R * p.src[i] + t;
+      const Eigen::Vector3d& q = target.points()[size_t(corr[i])];
+      if (p.variant == 1) {
+        const Eigen::Vector3d& nn = (*p.normals)[size_t(corr[i])];
+        double r = nn.dot(pt - q);
+        Vector6d J;
+        J << pt.cross(nn), nn;
+        double w = kernel_weight(kernel, r, kscale);
+        Hk += w * J * J.transpose();
+        bk += w * J * r;
+      } else {
+        Eigen::Vector3d r = pt - q;
+        Eigen::Matrix3d C = R * p.scovs[i] * R.transpose() + (*p.tcovs)[size_t(corr[i])];
+        Eigen::Matrix3d M = C.inverse();
+        Eigen::Matrix<double, 3, 6> J;
+        J << -skew(pt), Eigen::Matrix3d::Identity();
+        double w = kernel_weight(kernel, r.norm(), kscale);
+        Hk += w * J.transpose() * M * J;
+        bk += w * J.transpose() * M * r;
+      }
+    }
+  }
+  H = Matrix6d::Zero();
+  b = Vector6d::Zero();
+  for (size_t c = 0; c < kChunks; ++c) {
+    H += Hc[c];
+    b += bc[c];
+  }
+}
+
+// Solves H x = -b for the free unknowns only (the others stay 0), with
+// Levenberg-style damping that keeps degenerate directions (flat ground: x, y,
+// yaw) still.
+Vector6d solve_free_unknowns(Matrix6d H, const Vector6d& b, const std::vector<int>& free, const std::string& where) {
+  H.diagonal().array() += 1e-6 * std::max(1.0, H.diagonal().maxCoeff());
+  Vector6d x = Vector6d::Zero();
+  if (free.size() == 6) {
+    x = H.ldlt().solve(-b);
+  } else {
+    const int m = int(free.size());
+    Eigen::MatrixXd Hs(m, m);
+    Eigen::VectorXd bs(m);
+    for (int a = 0; a < m; ++a) {
+      bs[a] = b[free[size_t(a)]];
+      for (int c = 0; c < m; ++c) Hs(a, c) = H(free[size_t(a)], free[size_t(c)]);
+    }
+    Eigen::VectorXd xs = Hs.ldlt().solve(-bs);
+    for (int a = 0; a < m; ++a) x[free[size_t(a)]] = xs[a];
+  }
+  if (!x.allFinite()) throw Error(where, "ICP: the linear system is singular (degenerate geometry)");
+  return x;
+}
+
+bool update_is_small(const Eigen::Matrix4d& dT, const IcpConfig& cfg) {
+  double dr = Eigen::AngleAxisd(Eigen::Matrix3d(dT.block<3, 3>(0, 0))).angle();
+  double dt = dT.block<3, 1>(0, 3).norm();
+  return dr < cfg.rotation_epsilon && dt < cfg.translation_epsilon;
+}
+}  // namespace
+
 IcpResult icp(const std::vector<Eigen::Vector3d>& source_in, const IcpTarget& target, const Eigen::Matrix4d& init,
               const IcpConfig& cfg, const std::string& where) {
   if (source_in.size() < 10) throw Error(where, "too few source points for ICP (" + std::to_string(source_in.size()) + ")");
@@ -219,144 +385,39 @@ IcpResult icp(const std::vector<Eigen::Vector3d>& source_in, const IcpTarget& ta
     if (cfg.dof != "all") throw Error(where, "ICP dof '" + cfg.dof + "' is only available with the own variants");
     return pcl_icp(source_in, target, init, cfg, where);
   }
-  const std::vector<Eigen::Vector3d> src = subsample(source_in, cfg.max_source_points, 42);
-  const size_t n = src.size();
-  const int variant = cfg.variant == "point_to_point" ? 0 : cfg.variant == "point_to_plane" ? 1 : 2;
-  const std::vector<Eigen::Vector3d>* normals = variant == 1 ? &target.normals(cfg.neighbours) : nullptr;
-  const std::vector<Eigen::Matrix3d>* tcovs = variant == 2 ? &target.covariances(cfg.neighbours) : nullptr;
-  std::vector<Eigen::Matrix3d> scovs;
-  if (variant == 2) {
-    IcpTarget s(src);
-    scovs = gicp_covs(s, cfg.neighbours);
-  }
-
-  // Unknowns: rotation (rx, ry, rz) then translation (tx, ty, tz).
-  std::vector<int> free = cfg.dof == "z" ? std::vector<int>{5}
-                          : cfg.dof == "z_tilt" ? std::vector<int>{0, 1, 5}
-                                                : std::vector<int>{0, 1, 2, 3, 4, 5};
-  if (variant == 0 && free.size() != 6)
-    throw Error(where, "ICP dof '" + cfg.dof + "' needs variant point_to_plane or gicp (point_to_point is closed-form)");
+  const IcpProblem p = prepare_problem(source_in, target, cfg, where);
+  std::vector<size_t> active(p.src.size());
+  for (size_t i = 0; i < active.size(); ++i) active[i] = i;
   IcpResult res;
   Eigen::Matrix4d T = init;
-  std::vector<long> corr(n);
-  for (size_t stage = 0; stage < cfg.distances.size(); ++stage) {
-    const double dmax = cfg.distances[stage];
+  std::vector<long> corr(p.src.size());
+  for (const double dmax : cfg.distances) {  // one stage per correspondence distance, coarse to fine
     const double kscale = cfg.kernel_scale > 0 ? cfg.kernel_scale : dmax / 3.0;
     res.converged = false;
     for (int it = 0; it < cfg.max_iterations; ++it) {
       ++res.iterations;
-      const Eigen::Matrix3d R = T.block<3, 3>(0, 0);
-      const Eigen::Vector3d t = T.block<3, 1>(0, 3);
-#pragma omp parallel for schedule(static)
-      for (long i = 0; i < long(n); ++i) {
-        size_t j;
-        double d2;
-        corr[size_t(i)] = (target.nearest(R * src[size_t(i)] + t, j, d2) && d2 <= dmax * dmax) ? long(j) : -1;
-      }
-      size_t nvalid = 0;
-      for (long c : corr) nvalid += c >= 0;
-      if (nvalid < 6)
+      if (find_correspondences(p, active, target, T, dmax, corr) < 6)
         throw Error(where, "ICP found no correspondences within " + std::to_string(dmax) +
                                " m: the clouds do not overlap after coarse alignment");
-      Eigen::Matrix4d dT = Eigen::Matrix4d::Identity();
-      if (variant == 0) {
-        // Weighted Kabsch (closed form) with kernel weights on the distances.
-        std::vector<double> w(n, 0.0);
-        double wsum = 0;
-        Eigen::Vector3d ps = Eigen::Vector3d::Zero(), qs = Eigen::Vector3d::Zero();
-        for (size_t i = 0; i < n; ++i) {
-          if (corr[i] < 0) continue;
-          Eigen::Vector3d p = R * src[i] + t;
-          const Eigen::Vector3d& q = target.points()[size_t(corr[i])];
-          w[i] = kernel_weight(cfg.kernel, (p - q).norm(), kscale);
-          wsum += w[i];
-          ps += w[i] * p;
-          qs += w[i] * q;
-        }
-        if (wsum <= 0) throw Error(where, "ICP: every correspondence was rejected by the robust kernel");
-        ps /= wsum;
-        qs /= wsum;
-        Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-        for (size_t i = 0; i < n; ++i) {
-          if (w[i] <= 0) continue;
-          Eigen::Vector3d p = R * src[i] + t - ps;
-          H += w[i] * p * (target.points()[size_t(corr[i])] - qs).transpose();
-        }
-        Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-        Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-        if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
-        Eigen::Matrix3d dR = svd.matrixV() * D * svd.matrixU().transpose();
-        dT.block<3, 3>(0, 0) = dR;
-        dT.block<3, 1>(0, 3) = qs - dR * ps;
+      Eigen::Matrix4d dT;
+      if (p.variant == 0) {
+        dT = kabsch_update(p, active, corr, target, T, cfg.kernel, kscale, where);
       } else {
-        // Gauss-Newton on a left-multiplied increment (w, t): p' = p + w x p + t.
-        std::vector<Eigen::Matrix<double, 6, 6>> Hc(kChunks, Eigen::Matrix<double, 6, 6>::Zero());
-        std::vector<Eigen::Matrix<double, 6, 1>> bc(kChunks, Eigen::Matrix<double, 6, 1>::Zero());
-#pragma omp parallel for schedule(dynamic)
-        for (long c = 0; c < long(kChunks); ++c) {
-          size_t lo = n * size_t(c) / kChunks, hi = n * size_t(c + 1) / kChunks;
-          Eigen::Matrix<double, 6, 6>& H = Hc[size_t(c)];
-          Eigen::Matrix<double, 6, 1>& b = bc[size_t(c)];
-          for (size_t i = lo; i < hi; ++i) {
-            if (corr[i] < 0) continue;
-            Eigen::Vector3d p = R * src[i] + t;
-            const Eigen::Vector3d& q = target.points()[size_t(corr[i])];
-            if (variant == 1) {
-              const Eigen::Vector3d& nn = (*normals)[size_t(corr[i])];
-              double r = nn.dot(p - q);
-              Eigen::Matrix<double, 6, 1> J;
-              J << p.cross(nn), nn;
-              double w = kernel_weight(cfg.kernel, r, kscale);
-              H += w * J * J.transpose();
-              b += w * J * r;
-            } else {
-              Eigen::Vector3d r = p - q;
-              Eigen::Matrix3d C = R * scovs[i] * R.transpose() + (*tcovs)[size_t(corr[i])];
-              Eigen::Matrix3d M = C.inverse();
-              Eigen::Matrix<double, 3, 6> J;
-              J << -skew(p), Eigen::Matrix3d::Identity();
-              double w = kernel_weight(cfg.kernel, r.norm(), kscale);
-              H += w * J.transpose() * M * J;
-              b += w * J.transpose() * M * r;
-            }
-          }
-        }
-        Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
-        Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
-        for (size_t c = 0; c < kChunks; ++c) {
-          H += Hc[c];
-          b += bc[c];
-        }
-        // Levenberg-style damping keeps degenerate directions (flat ground: x, y, yaw) still.
-        H.diagonal().array() += 1e-6 * std::max(1.0, H.diagonal().maxCoeff());
-        Eigen::Matrix<double, 6, 1> x = Eigen::Matrix<double, 6, 1>::Zero();
-        if (free.size() == 6) {
-          x = H.ldlt().solve(-b);
-        } else {
-          const int m = int(free.size());
-          Eigen::MatrixXd Hs(m, m);
-          Eigen::VectorXd bs(m);
-          for (int a = 0; a < m; ++a) {
-            bs[a] = b[free[size_t(a)]];
-            for (int c = 0; c < m; ++c) Hs(a, c) = H(free[size_t(a)], free[size_t(c)]);
-          }
-          Eigen::VectorXd xs = Hs.ldlt().solve(-bs);
-          for (int a = 0; a < m; ++a) x[free[size_t(a)]] = xs[a];
-        }
-        if (!x.allFinite()) throw Error(where, "ICP: the linear system is singular (degenerate geometry)");
+        Matrix6d H;
+        Vector6d b;
+        normal_equations(p, active, corr, target, T, cfg.kernel, kscale, H, b);
+        const Vector6d x = solve_free_unknowns(H, b, p.free, where);
         dT = se3_exp(x.head<3>(), x.tail<3>());
       }
       T = dT * T;
-      double dr = Eigen::AngleAxisd(Eigen::Matrix3d(dT.block<3, 3>(0, 0))).angle();
-      double dt = dT.block<3, 1>(0, 3).norm();
-      if (dr < cfg.rotation_epsilon && dt < cfg.translation_epsilon) {
+      if (update_is_small(dT, cfg)) {
         res.converged = true;
         break;
       }
     }
   }
   res.transform = T;
-  evaluate_fit(src, target, T, cfg.distances.back(), res);
+  evaluate_fit(p.src, target, T, cfg.distances.back(), res);
   return res;
 }
 

@@ -4,11 +4,8 @@ the function's name to its closing brace), longest first, with a brace-matching
 scan of the .cpp/.hpp files (comments, strings and character literals are
 blanked first). A lambda or a local class counts as part of its function.
 
-Usage: scripts/function_lengths.py [--max N] [--pending FILE] [--top K] [ROOT]
+Usage: scripts/function_lengths.py [--max N] [--top K] [ROOT]
   --max N         exit 1 and list the functions longer than N lines (the CTest check)
-  --pending FILE  "path name" lines: functions being shortened under an open
-                  issue; over N they are listed but do not fail (an entry that
-                  is no longer over N is reported, to be removed)
   --top K         print the K longest (default 15)
 Library code: data/ model/ train/ infer/ fusion/ without the binaries' mains
 (*_main.cpp) and without tests/ and experiments/.
@@ -108,7 +105,6 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--max", type=int, default=0)
     ap.add_argument("--top", type=int, default=15)
-    ap.add_argument("--pending", default="")
     ap.add_argument("root", nargs="?", default=os.path.join(os.path.dirname(__file__), ".."))
     a = ap.parse_args()
     allf = []
@@ -120,23 +116,12 @@ def main():
     allf.sort(key=lambda t: (-t[0], t[1], t[2]))
     rel = lambda p: os.path.relpath(p, a.root)
     if a.max:
-        pending = set()
-        if a.pending:
-            for line in open(a.pending):
-                line = line.split("#")[0].split()
-                if len(line) == 2:
-                    pending.add((line[0], line[1]))
         over = [t for t in allf if t[0] > a.max]
-        failing = [t for t in over if (rel(t[1]), t[3]) not in pending]
         for n, p, l, name in over:
-            tag = "pending" if (rel(p), name) not in {(rel(t[1]), t[3]) for t in failing} else "OVER"
-            print(f"{n:5d}  {rel(p)}:{l}  {name}  ({tag}: over {a.max} lines)")
-        done = pending - {(rel(t[1]), t[3]) for t in over}
-        for p, name in sorted(done):
-            print(f"pending entry no longer over {a.max} lines (remove it): {p} {name}")
-        print(f"{len(allf)} library functions, {len(over)} longer than {a.max} lines "
-              f"({len(over) - len(failing)} pending); longest {allf[0][0] if allf else 0}")
-        return 1 if failing else 0
+            print(f"{n:5d}  {rel(p)}:{l}  {name}  (OVER: over {a.max} lines)")
+        print(f"{len(allf)} library functions, {len(over)} longer than {a.max} lines; "
+              f"longest {allf[0][0] if allf else 0}")
+        return 1 if over else 0
     for n, p, l, name in allf[:a.top]:
         print(f"{n:5d}  {rel(p)}:{l}  {name}")
     return 0

@@ -15,13 +15,11 @@ terraseg_tests(FOLDER train DEPS terraseg_train terraseg_data terraseg_cli)
 terraseg_tests(FOLDER infer DEPS terraseg_infer terraseg_data terraseg_cli)
 terraseg_tests(FOLDER fusion DEPS terraseg_fusion terraseg_data terraseg_cli)
 # Source checks (docs/ARCHITECTURE.md): no include crosses the layers, and no
-# library function is longer than 120 lines (those being shortened are listed
-# in scripts/function_lengths_pending.txt).
+# library function is longer than 120 lines.
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME Source.LayersAllowTheirIncludesOnly
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/check_layers.py ${CMAKE_SOURCE_DIR})
 add_test(NAME Source.NoLibraryFunctionOver120Lines
-  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/function_lengths.py --max 120
-          --pending ${CMAKE_SOURCE_DIR}/scripts/function_lengths_pending.txt ${CMAKE_SOURCE_DIR})
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/function_lengths.py --max 120 ${CMAKE_SOURCE_DIR})
 add_test(NAME Source.NoLibraryTargetOver30PercentOfTheCode
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/scripts/library_sizes.py --max-share 30 ${CMAKE_SOURCE_DIR})
