@@ -11,14 +11,14 @@
 #      with h5dump (the file bytes hold HDF5 object times)
 #   5. the terraseg-fuse reports of the Montpellier fusion benchmark
 #      (terraseg-bench-fusion run), compared as JSON values without "seconds"
-# Both builds use the same checkpoint (models/default of this tree).
+# Both builds use the same checkpoint (models/default of this tree, or CK=DIR).
 # Prints one line per comparison, "identical" or "DIFFERENT", and exits 1 on
 # any difference. "quick" skips step 5 (minutes on a shared machine).
 set -uo pipefail
 OLD="$(cd "$1" && pwd)"; NEW="$(cd "$2" && pwd)"; OUT="$3"; QUICK="${4:-}"
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 R="$ROOT/../shared/data/real"
-CK="$ROOT/models/default"
+CK="${CK:-$ROOT/models/default}"  # CK=DIR overrides the checkpoint
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-2} OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
 mkdir -p "$OUT/old" "$OUT/new"
 fail=0

@@ -6,9 +6,9 @@
 
 #include <filesystem>
 #include <map>
-#include <regex>
 #include <set>
 
+#include "data/core/json.hpp"
 #include "data/test_io_util.hpp"
 #include "test_support.hpp"
 
@@ -30,14 +30,10 @@ Info info(const std::string& file) {
   i.exit_code = r.exit_code;
   i.json = r.out;
   i.err = r.err;
-  std::smatch m;
-  if (std::regex_search(r.out, m, std::regex("\"point_count\": ([0-9]+)"))) i.points = std::stoull(m[1]);
-  if (std::regex_search(r.out, m, std::regex("\"classes\": \\{([^}]*)\\}"))) {
-    std::string body = m[1];
-    std::regex kv("\"([0-9]+)\": ([0-9]+)");
-    for (auto it = std::sregex_iterator(body.begin(), body.end(), kv); it != std::sregex_iterator(); ++it)
-      i.classes[std::stoi((*it)[1])] = std::stoull((*it)[2]);
-  }
+  if (i.exit_code != 0) return i;
+  const terraseg::Json j = terraseg::parse_json(r.out, file);
+  i.points = j.at("point_count").get<uint64_t>();
+  for (const auto& [cls, n] : j.at("classes").items()) i.classes[std::stoi(cls)] = n.get<uint64_t>();
   return i;
 }
 
