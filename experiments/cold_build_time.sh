@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Cold build CPU time of a source tree: configure + build every target
 # (libraries, binaries, tests), or only the TARGETs given (with what they
-# need), in a fresh build folder with ccache off.
+# need), in a fresh build folder with no ccache reads (CCACHE_RECACHE: every file compiled, results stored).
 # Usage: experiments/cold_build_time.sh SOURCE_DIR BUILD_DIR [JOBS [TARGET...]]
 # Prints "cold_build SOURCE rev targets user_s sys_s cpu_s wall_s". CPU time
 # (user+sys) is the figure to compare on a shared machine; wall time is noisy there.
@@ -15,7 +15,7 @@ TARGET_ARGS=""
 [ ${#TARGETS[@]} -gt 0 ] && TARGET_ARGS="--target ${TARGETS[*]}"
 rm -rf "$BUILD"
 mkdir -p "$BUILD"
-export CCACHE_DISABLE=1
+export CCACHE_RECACHE=1  # compile every file (no cache reads), store the results
 T="$BUILD/time.txt"
 /usr/bin/time -f "%U %S %e" -o "$T" bash -c \
   "cmake -S '$SRC' -B '$BUILD' -DCMAKE_BUILD_TYPE=Release >/dev/null && nice -n 15 cmake --build '$BUILD' -j$JOBS $TARGET_ARGS >'$BUILD/build.log' 2>&1"
