@@ -82,8 +82,22 @@ def strip(v):
     if isinstance(v, list):
         return [strip(x) for x in v]
     return v
+def diff(a, b, path, out):  # paths where the two documents differ
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in list(a) + [k for k in b if k not in a]:
+            if k not in b: out.append(f"{path}/{k}: only in old")
+            elif k not in a: out.append(f"{path}/{k}: only in new")
+            else: diff(a[k], b[k], f"{path}/{k}", out)
+    elif isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b)): diff(x, y, f"{path}[{i}]", out)
+    elif a != b:
+        out.append(f"{path}: {json.dumps(a)[:60]} -> {json.dumps(b)[:60]}")
 a, b = (strip(json.load(open(p))) for p in sys.argv[1:3])
-sys.exit(0 if a == b else 1)
+d = []
+diff(a, b, "", d)
+for line in d[:12]: print("           differs " + line)
+if len(d) > 12: print(f"           ... {len(d) - 12} more")
+sys.exit(0 if not d else 1)
 PY
     then echo "identical  terraseg-fuse report $n (values, timings aside)"; else echo "DIFFERENT  terraseg-fuse report $n"; fail=1; fi
     t=${n#report_}; t=${t%.json}; same "terraseg-fuse output uav_$t.las" "$OUT/old/fusion/uav_$t.las" "$OUT/new/fusion/uav_$t.las"
