@@ -59,32 +59,63 @@ void bbox2(const std::vector<Eigen::Vector3d>& p, Eigen::Vector2d& lo, Eigen::Ve
   }
 }
 
-std::vector<size_t> ground_indices(const PointCloud& c, const GroundConfig& g, const std::string& name) {
+size_t count_ground_by_class(const PointCloud& c, const GroundConfig& g) {
+  if (!c.has_classification()) return 0;
+  std::array<bool, 256> lut{};
+  for (int k : g.classes) lut[size_t(k)] = true;
+  size_t n = 0;
+  for (size_t i = 0; i < c.size(); ++i) n += lut[c.classification[i]];
+  return n;
+}
+
+std::vector<size_t> ground_by_class(const PointCloud& c, const GroundConfig& g, const std::string& name) {
+  if (!c.has_classification())
+    throw Error(name, "no ground found: the cloud has no classification (ground.source: classification needs ASPRS class " +
+                          std::to_string(g.classes.empty() ? 2 : g.classes[0]) + "; use ground.source: model, filter or auto)");
   std::array<bool, 256> lut{};
   for (int k : g.classes) lut[size_t(k)] = true;
   std::vector<size_t> idx;
-  if (c.has_classification() && g.source != "filter") {
-    for (size_t i = 0; i < c.size(); ++i)
-      if (lut[c.classification[i]]) idx.push_back(i);
-  }
-  bool filtered = false;
-  if (g.source == "filter" || (g.source == "auto" && idx.size() < g.min_points)) {
-    idx.clear();
-    las::require_metric_crs(c.crs, name, "the ground filter of terraseg-fuse");
-    std::vector<Eigen::Vector3f> pts(c.size());
-    const float sxy = float(c.xy_metres_per_unit()), sz = float(c.z_metres_per_unit());
-    for (size_t i = 0; i < c.size(); ++i) pts[i] = Eigen::Vector3f(c.xyz[i].x() * sxy, c.xyz[i].y() * sxy, c.xyz[i].z() * sz);
-    std::vector<uint8_t> m = ground_filter(pts, g.filter);
-    for (size_t i = 0; i < m.size(); ++i)
-      if (m[i]) idx.push_back(i);
-    filtered = true;
-  } else if (!c.has_classification()) {
-    throw Error(name, "no ground found: the cloud has no classification (ground.source: classification needs ASPRS class " +
-                          std::to_string(g.classes.empty() ? 2 : g.classes[0]) + "; use ground.source: filter or auto)");
-  }
+  for (size_t i = 0; i < c.size(); ++i)
+    if (lut[c.classification[i]]) idx.push_back(i);
+  return idx;
+}
+
+std::vector<size_t> ground_by_filter(const PointCloud& c, const GroundConfig& g, const std::string& name) {
+  las::require_metric_crs(c.crs, name, "the ground filter of terraseg-fuse");
+  std::vector<Eigen::Vector3f> pts(c.size());
+  const float sxy = float(c.xy_metres_per_unit()), sz = float(c.z_metres_per_unit());
+  for (size_t i = 0; i < c.size(); ++i) pts[i] = Eigen::Vector3f(c.xyz[i].x() * sxy, c.xyz[i].y() * sxy, c.xyz[i].z() * sz);
+  std::vector<uint8_t> m = ground_filter(pts, g.filter);
+  std::vector<size_t> idx;
+  for (size_t i = 0; i < m.size(); ++i)
+    if (m[i]) idx.push_back(i);
+  return idx;
+}
+
+std::vector<size_t> ground_by_model(const PointCloud& c, const GroundMask& mask, const std::string& name) {
+  if (mask.empty())
+    throw Error(name, "ground.source: model needs the segmentation model's ground of this input (terraseg-fuse runs "
+                      "the checkpoint of --checkpoint; library callers pass it to fuse())");
+  if (mask.size() != c.size())
+    throw Error(name, "the model's ground has " + std::to_string(mask.size()) + " values for " + std::to_string(c.size()) +
+                          " points");
+  std::vector<size_t> idx;
+  for (size_t i = 0; i < mask.size(); ++i)
+    if (mask[i]) idx.push_back(i);
+  return idx;
+}
+
+// The ground of one input and where it came from (classification | filter | model).
+std::vector<size_t> ground_indices(const PointCloud& c, const GroundConfig& g, const GroundMask& model,
+                                   const std::string& name, std::string& source) {
+  source = g.source;
+  if (g.source == "auto") source = !needs_model_ground(c, g) ? "classification" : !model.empty() ? "model" : "filter";
+  std::vector<size_t> idx = source == "classification" ? ground_by_class(c, g, name)
+                            : source == "filter"       ? ground_by_filter(c, g, name)
+                                                       : ground_by_model(c, model, name);
   if (idx.size() < g.min_points)
     throw Error(name, "no ground found: " + std::to_string(idx.size()) + " points are ground" +
-                          (filtered ? " by the ground filter" : " by class") + " (need at least " +
+                          (source == "classification" ? " by class" : " by the " + source) + " (need at least " +
                           std::to_string(g.min_points) + ")");
   return idx;
 }
@@ -247,10 +278,10 @@ std::vector<Eigen::Vector3d> near_uav(const Work& w, const std::vector<Eigen::Ve
 }
 
 // Ground of both inputs (needed for the seam gap at every stage), the city ground surface, the ICP clouds.
-void select_ground(const PointCloud& uav, const PointCloud& city, Work& w) {
+void select_ground(const PointCloud& uav, const PointCloud& city, const ModelGround& model, Work& w) {
   const FuseConfig& cfg = w.cfg;
-  std::vector<size_t> ug = ground_indices(uav, cfg.ground, w.uav_name);
-  std::vector<size_t> cg = ground_indices(city, cfg.ground, w.city_name);
+  std::vector<size_t> ug = ground_indices(uav, cfg.ground, model.uav, w.uav_name, w.r.uav_ground_source);
+  std::vector<size_t> cg = ground_indices(city, cfg.ground, model.city, w.city_name, w.r.city_ground_source);
   w.r.uav_ground_points = ug.size();
   // City ground near the UAV (bbox + buffer + a margin for the misalignment).
   const double near = cfg.crop_buffer + 30.0 + (cfg.global.enabled ? cfg.global.max_offset_xy : 0.0);
@@ -507,15 +538,19 @@ void finish(Work& w) {
 }
 }  // namespace
 
+bool needs_model_ground(const PointCloud& cloud, const GroundConfig& g) {
+  return g.source == "model" || (g.source == "auto" && count_ground_by_class(cloud, g) < g.min_points);
+}
+
 FusionResult fuse(const PointCloud& uav, const PointCloud& city, const FuseConfig& cfg, const std::string& uav_name,
-                  const std::string& city_name) {
+                  const std::string& city_name, const ModelGround& model_ground) {
   if (uav.empty()) throw Error(uav_name, "the UAV cloud has no points");
   if (city.empty()) throw Error(city_name, "the city cloud has no points");
   FusionResult r;
   auto t_all = Clock::now();
   Work w(cfg, uav_name, city_name, r);
   georeference(uav, city, w);
-  select_ground(uav, city, w);
+  select_ground(uav, city, model_ground, w);
   record_coarse_stages(w);
   global_step(w);
   icp_full_step(w);
@@ -581,6 +616,12 @@ FusionResult fuse_files(const FuseFiles& f, const FuseConfig& cfg) {
   auto t0 = Clock::now();
   PointCloud uav = read_cloud(f.uav);
   PointCloud city = read_cloud(f.city);
+  // The model sees each input as read (its own units and CRS).
+  ModelGround model_ground;
+  if (f.ground_model) {
+    if (needs_model_ground(uav, cfg.ground)) model_ground.uav = f.ground_model(uav, f.uav);
+    if (needs_model_ground(city, cfg.ground)) model_ground.city = f.ground_model(city, f.city);
+  }
   // Feet-based inputs are converted to metres (every option is in metres). The
   // CRS then still names feet, so such an input cannot also be reprojected.
   {
@@ -609,7 +650,7 @@ FusionResult fuse_files(const FuseFiles& f, const FuseConfig& cfg) {
   ex.city_points = city.size();
   ex.seconds_read = since(t0);
   auto t1 = Clock::now();
-  FusionResult r = fuse(uav, city, cfg, f.uav, f.city);
+  FusionResult r = fuse(uav, city, cfg, f.uav, f.city, model_ground);
   PointCloud uc = corrected_uav(uav, r);
   PointCloud fused = merged_cloud(city, uc, r, cfg, &ex.merge);
   ex.seconds_fuse = since(t1);

@@ -16,6 +16,8 @@
 // (fusion/report.hpp).
 #pragma once
 #include <Eigen/Core>
+#include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -35,17 +37,19 @@
 namespace terraseg::fusion {
 
 struct GroundConfig {
-  std::string source = "classification";  // classification | filter | auto
+  std::string source = "auto";            // classification | filter | model | auto
   std::vector<int> classes{2};            // ASPRS codes that are ground (source classification)
   size_t min_points = 30;                 // fewer ground points than this in an input = "no ground found"
   GroundFilterConfig filter;              // the classical ground filter (source filter / auto)
   template <class V>
   void visit(V& v) {
     v("source", source,
-      "ground source: classification (the inputs' ASPRS classes), filter (the classical ground filter, data/ground_filter.hpp) "
-      "or auto (classification where an input has ground classes, else the filter)",
-      config::one_of({"classification", "filter", "auto"}));
-    v.section("filter", filter, "classical ground filter (PMF or CSF) for source filter / auto");
+      "ground source: classification (the inputs' ASPRS classes), filter (the classical ground filter, "
+      "data/label/ground_filter.hpp), model (G of the segmentation checkpoint, terraseg-fuse --checkpoint) or auto "
+      "(classification where an input has at least min_points ground points by class, else the model; the filter "
+      "where no model is available)",
+      config::one_of({"classification", "filter", "model", "auto"}));
+    v.section("filter", filter, "classical ground filter (PMF or CSF) for source filter");
     v("classes", classes, "ASPRS codes taken as ground", config::each(config::in_range<int>(0, 255)));
     v("min_points", min_points, "an input with fewer ground points than this fails with 'no ground found'",
       config::positive<size_t>());
@@ -139,6 +143,7 @@ struct FusionResult {
   FieldFitStats field_stats;
   double cell = 0;                           // ground-difference cell used (metres)
   size_t uav_ground_points = 0, city_ground_points = 0;
+  std::string uav_ground_source, city_ground_source;  // classification | filter | model (as used)
   bool has_global = false;
   GlobalResult global;                       // the global search (local frame)
   Quality quality;                           // figures and verdict of the final result
@@ -156,9 +161,26 @@ struct FusionResult {
   }
 };
 
+// The ground of a cloud by the segmentation model: 1 = ground, one value per
+// point, in the cloud's order. The fusion library runs no model; whoever has
+// one (terraseg-fuse, through infer/ground_mask.hpp) computes it.
+using GroundMask = std::vector<uint8_t>;
+using GroundModel = std::function<GroundMask(const PointCloud& cloud, const std::string& name)>;
+
+// Model ground of the two inputs for ground.source model / auto; an empty
+// mask = not computed (auto then falls back on the classical filter).
+struct ModelGround {
+  GroundMask uav, city;
+};
+
+// Whether `cloud` takes its ground from the model under `g`: source model, or
+// auto and fewer than g.min_points ground points by class.
+bool needs_model_ground(const PointCloud& cloud, const GroundConfig& g);
+
 // Runs the registration on two clouds (names are used in error messages).
 FusionResult fuse(const PointCloud& uav, const PointCloud& city, const FuseConfig& cfg,
-                  const std::string& uav_name = "uav", const std::string& city_name = "city");
+                  const std::string& uav_name = "uav", const std::string& city_name = "city",
+                  const ModelGround& model_ground = {});
 
 // The UAV cloud corrected by `r`, input order and columns kept, in the target CRS.
 PointCloud corrected_uav(const PointCloud& uav, const FusionResult& r);
@@ -173,6 +195,7 @@ struct FuseFiles {
   std::string uav, city, output, uav_out, report;
   bool strict = false;  // a verdict other than ok is an error: report written, no cloud output
   std::string heatmap;  // PNG: seam-gap heat map, rigid pipeline | after the non-rigid step
+  GroundModel ground_model;  // runs G on an input as read, when needs_model_ground(); none = no model
 };
 FusionResult fuse_files(const FuseFiles& files, const FuseConfig& cfg);
 

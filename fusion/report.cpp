@@ -95,7 +95,9 @@ Json report_document(const FusionResult& r, const ReportExtras& e) {
                      {"uav_points", e.uav_points},
                      {"city_points", e.city_points},
                      {"uav_ground_points", r.uav_ground_points},
-                     {"city_ground_points_near_uav", r.city_ground_points}};
+                     {"city_ground_points_near_uav", r.city_ground_points},
+                     {"uav_ground_source", r.uav_ground_source},
+                     {"city_ground_source", r.city_ground_source}};
   o["outputs"] = Json{{"fused", e.output_path}, {"uav_out", e.uav_out_path}};
   o["target_crs"] = crs_json(r.target_crs);
   o["uav_crs"] = crs_json(r.uav_crs);

@@ -54,6 +54,8 @@ THIRD_PARTY = {
     "fusion": ["Eigen/", "pcl/", "proj.h", "proj_experimental.h", "png.h", "yaml-cpp/", "nanoflann.hpp", "omp.h", "nlohmann/"],
 }
 MAIN_EXTRA = ["data/cli/", "data/mesh/mesh_sample.hpp"]
+# binaries of a layer that also run the segmentation model (terraseg-fuse: ground of unclassified inputs)
+MAIN_EXTRA_OF = {"fusion": ["infer/ground_mask.hpp"]}
 MAIN_THIRD_PARTY = ["CLI/"]
 LIB_DIRS = ["data", "model", "train", "infer", "fusion"]
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]')
@@ -89,7 +91,7 @@ def check(root):
                     continue
                 is_main = "/cli/" in rel or f.endswith("_main.cpp")
                 own = "data/geom/" if layer == "data/raster" else layer + "/"
-                ok = [own] + ALLOWED[layer] + (MAIN_EXTRA if is_main else [])
+                ok = [own] + ALLOWED[layer] + (MAIN_EXTRA + MAIN_EXTRA_OF.get(layer, []) if is_main else [])
                 ok_tp = THIRD_PARTY[layer] + (MAIN_THIRD_PARTY if is_main else [])
                 if layer == "data/raster":
                     ok = ["data/geom/raster.hpp"]

@@ -4,7 +4,9 @@
 // non-rigid vertical seam field), judges the result (verdict ok / suspect /
 // failed in the report and on stderr; --strict fails on anything but ok),
 // merges them (one source per place) and writes the fused cloud, the
-// corrected UAV cloud and a JSON report.
+// corrected UAV cloud and a JSON report. Inputs without ground classes get
+// their ground from the segmentation model (ground.source: auto / model).
+#include <memory>
 #include <string>
 
 #include "data/core/output_paths.hpp"
@@ -13,6 +15,7 @@
 #include "data/io/io.hpp"
 #include "fusion/pipeline.hpp"
 #include "data/mesh/mesh_sample.hpp"
+#include "infer/ground_mask.hpp"
 
 using namespace terraseg;
 
@@ -30,6 +33,10 @@ int main(int argc, char** argv) {
     app.add_option("--report", f.report, "JSON report: every step's transform, fitness, RMSE, seam-gap statistics");
     app.add_flag("--strict", f.strict, "exit non-zero unless the verdict is ok (the report is still written; no cloud is)");
     app.add_option("--heatmap", f.heatmap, "PNG seam-gap heat map: rigid pipeline | after the non-rigid step (blue: UAV ground below city ground, red: above, +-0.5 m)");
+    std::string checkpoint;
+    app.add_option("--checkpoint,-c", checkpoint,
+                   "segmentation checkpoint whose ground model G labels the inputs without ground classes (ground.source "
+                   "auto / model; default: $TERRASEG_MODELS/default or <bin>/../../models/default, as terraseg-infer)");
     int rc = cli::parse(app, argc, argv);
     if (rc >= 0) return rc;
     fusion::FuseConfig cfg;
@@ -49,6 +56,9 @@ int main(int argc, char** argv) {
     };
     check_out(f.output, "--output");
     check_out(f.uav_out, "--uav-out");
+    // The checkpoint is loaded only if an input needs the model's ground.
+    auto segmenter = std::make_shared<ModelGroundSegmenter>(checkpoint.empty() ? default_checkpoint(argv[0]) : checkpoint);
+    f.ground_model = [segmenter](const PointCloud& c, const std::string& name) { return (*segmenter)(c, name); };
     fusion::fuse_files(f, cfg);
     return 0;
   });

@@ -463,8 +463,10 @@ TEST(BadPairs, CrsPROJCannotRelate) {
 TEST(BadPairs, NoGroundFound) {
   Pair p = make_pair(rigid(0, Eigen::Vector3d(0, 0, 0)), 0.0);
   std::fill(p.uav.classification.begin(), p.uav.classification.end(), uint8_t(1));
+  FuseConfig cfg = fast_config();
+  cfg.ground.source = "classification";
   try {
-    fuse(p.uav, p.city, fast_config(), "uav.las", "city.las");
+    fuse(p.uav, p.city, cfg, "uav.las", "city.las");
     FAIL();
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("no ground found"), std::string::npos) << e.what();
@@ -472,19 +474,63 @@ TEST(BadPairs, NoGroundFound) {
   }
   p.city.classification.clear();
   std::fill(p.uav.classification.begin(), p.uav.classification.end(), uint8_t(2));
-  EXPECT_THROW(fuse(p.uav, p.city, fast_config(), "uav.las", "city.las"), Error);
+  EXPECT_THROW(fuse(p.uav, p.city, cfg, "uav.las", "city.las"), Error);
 }
 
 TEST(Pipeline, GroundFromTheClassicalFilter) {
-  // No classification on the UAV: source auto falls back to the ground filter.
+  // No classification on the UAV and no model ground handed in: source auto falls back to the ground filter.
   Pair p = make_pair(rigid(1.0, Eigen::Vector3d(1.5, -1, 0.4)), 0.5);
   p.uav.classification.clear();
   FuseConfig cfg = fast_config();
+  cfg.ground.source = "classification";
   EXPECT_THROW(fuse(p.uav, p.city, cfg), Error);
   cfg.ground.source = "auto";
   FusionResult r = fuse(p.uav, p.city, cfg);
+  EXPECT_EQ(r.uav_ground_source, "filter");
+  EXPECT_EQ(r.city_ground_source, "classification");
   EXPECT_LT(r.stages.back().seam.p95, 0.10);
   EXPECT_LT(rmse_vs_truth(p, corrected_uav(p.uav, r)), 0.08);
+}
+
+TEST(Pipeline, GroundFromTheModelMask) {
+  // The model's ground, handed in as a mask, replaces the classes: with the
+  // truth's ground as the mask the result is the by-class result.
+  Pair p = make_pair(rigid(1.0, Eigen::Vector3d(1.5, -1, 0.4)), 0.5);
+  FuseConfig cfg = fast_config();
+  cfg.ground.source = "classification";
+  const FusionResult by_class = fuse(p.uav, p.city, cfg);
+  ModelGround mg;
+  for (uint8_t c : p.uav.classification) mg.uav.push_back(c == 2);
+  for (uint8_t c : p.city.classification) mg.city.push_back(c == 2);
+  cfg.ground.source = "model";
+  const FusionResult by_model = fuse(p.uav, p.city, cfg, "uav", "city", mg);
+  EXPECT_EQ(by_model.uav_ground_source, "model");
+  EXPECT_EQ(by_model.city_ground_source, "model");
+  EXPECT_EQ(by_model.uav_ground_points, by_class.uav_ground_points);
+  EXPECT_LT((by_model.transform - by_class.transform).cwiseAbs().maxCoeff(), 1e-9);
+
+  // auto: the classes where an input has them, else the model.
+  EXPECT_FALSE(needs_model_ground(p.uav, GroundConfig{}));
+  PointCloud unclassified = p.uav;
+  unclassified.classification.clear();
+  EXPECT_TRUE(needs_model_ground(unclassified, GroundConfig{}));
+  cfg.ground.source = "auto";
+  const FusionResult by_auto = fuse(unclassified, p.city, cfg, "uav", "city", ModelGround{mg.uav, {}});
+  EXPECT_EQ(by_auto.uav_ground_source, "model");
+  EXPECT_EQ(by_auto.city_ground_source, "classification");
+  EXPECT_LT(rmse_vs_truth(p, corrected_uav(unclassified, by_auto)), 0.08);
+
+  // model without a mask, or with one of the wrong size: errors naming the input.
+  cfg.ground.source = "model";
+  try {
+    fuse(p.uav, p.city, cfg, "uav.las", "city.las");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("uav.las: ground.source: model needs"), std::string::npos) << e.what();
+  }
+  ModelGround short_mask = mg;
+  short_mask.city.pop_back();
+  EXPECT_THROW(fuse(p.uav, p.city, cfg, "uav.las", "city.las", short_mask), Error);
 }
 
 TEST(Pipeline, UavWithoutCrsUsesOffsets) {
@@ -557,6 +603,35 @@ TEST(Cli, FusesFilesAndReportsEveryStage) {
   test::RunResult h = test::run_binary("terraseg-fuse", {"--help-config"});
   EXPECT_EQ(h.exit_code, 0);
   EXPECT_NE(h.out.find("band_width"), std::string::npos);
+}
+
+TEST(Cli, UnclassifiedUavGetsItsGroundFromTheModel) {
+  // ground.source auto (the default): the UAV file has no classes, so
+  // terraseg-fuse runs G of the checkpoint on it; the city keeps its classes.
+  test::TempDir dir;
+  Pair p = make_pair(rigid(1.5, Eigen::Vector3d(2, -1, 0.5)), 0.5);
+  p.uav.classification.clear();
+  write_cloud(p.uav, dir.file("uav.las"));
+  write_cloud(p.city, dir.file("city.las"));
+  const std::string ckpt = test::source_dir() + "/models/default";
+  test::RunResult r = test::run_binary(
+      "terraseg-fuse", {"--quiet", "--uav", dir.file("uav.las"), "--city", dir.file("city.las"), "--output",
+                        dir.file("fused.las"), "--uav-out", dir.file("uav_out.las"), "--report", dir.file("r.json"),
+                        "--checkpoint", ckpt, "--set", "voxel=0.8"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream is(dir.file("r.json"));
+  std::string js((std::istreambuf_iterator<char>(is)), std::istreambuf_iterator<char>());
+  EXPECT_NE(js.find("\"uav_ground_source\": \"model\""), std::string::npos) << js.substr(0, 600);
+  EXPECT_NE(js.find("\"city_ground_source\": \"classification\""), std::string::npos);
+  EXPECT_LT(rmse_vs_truth(p, read_cloud(dir.file("uav_out.las"))), 0.08);
+  // A checkpoint that is not one: one line naming it, no output.
+  test::RunResult b = test::run_binary(
+      "terraseg-fuse", {"--quiet", "--uav", dir.file("uav.las"), "--city", dir.file("city.las"), "--output",
+                        dir.file("bad.las"), "--checkpoint", dir.file("nowhere"), "--set", "voxel=0.8"});
+  EXPECT_NE(b.exit_code, 0);
+  EXPECT_NE(b.err.find("nowhere"), std::string::npos) << b.err;
+  EXPECT_NE(b.err.find("no model.yaml"), std::string::npos) << b.err;
+  EXPECT_FALSE(std::ifstream(dir.file("bad.las")).good());
 }
 
 TEST(RealData, MontpellierBowlAndOffsetAreRecovered) {
