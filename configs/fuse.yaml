@@ -54,6 +54,8 @@ icp_full:
   dof: "all"
   # source points used at most (seeded random subsample)
   max_source_points: 60000
+  # source points used by every stage but the last (seeded random subsample; the last stage uses them all)
+  coarse_source_points: 8000
 # step 2: ICP against the city cropped to the footprint + buffer
 icp_crop:
   # ICP variant: point_to_point, point_to_plane, gicp (own) or pcl_point_to_point, pcl_point_to_plane, pcl_gicp (PCL)
@@ -76,6 +78,8 @@ icp_crop:
   dof: "all"
   # source points used at most (seeded random subsample)
   max_source_points: 60000
+  # source points used by every stage but the last (seeded random subsample; the last stage uses them all)
+  coarse_source_points: 8000
 # step 3: ground of both inputs
 ground:
   # ground source: classification (the inputs' ASPRS classes), filter (the classical ground filter, data/ground_filter.hpp) or auto (classification where an input has ground classes, else the filter)
@@ -158,6 +162,8 @@ icp_ground:
   dof: "z_tilt"
   # source points used at most (seeded random subsample)
   max_source_points: 60000
+  # source points used by every stage but the last (seeded random subsample; the last stage uses them all)
+  coarse_source_points: 8000
 # beyond the paper: non-rigid vertical seam field
 field:
   # fit and apply the non-rigid vertical field
@@ -174,6 +180,12 @@ field:
   min_outlier_threshold: 0.1
 # non-rigid step: rounds of rigid re-registration of the field-corrected UAV against the city crop, each followed by a field refit (0 = none)
 refine_rounds: 1
+# direction of the refinement ICP: city_to_uav (the city crop's points registered onto the dense, field-corrected UAV surface, then inverted: the sparse city's coarse normals cannot bias x/y) or uav_to_city
+refine_direction: "city_to_uav"
+# non-rigid step: the tilt of the field's best-fit plane over the footprint is moved into the rigid transform (roll/pitch about the footprint centre) and the field refitted: a tilt is rigid (it also moves raised points sideways), so the field keeps only what no rigid motion explains
+tilt_to_rigid: true
+# what the non-rigid field is fitted to: city_points (per cell, the median of city ground point z minus the UAV ground surface under it: unbiased where the city is sparse) or uav_cells (per cell, the median of UAV ground z minus a plane through the nearest city ground points, the seam-gap measure)
+field_observations: "city_points"
 # the refinement ICP of the non-rigid step
 icp_refine:
   # ICP variant: point_to_point, point_to_plane, gicp (own) or pcl_point_to_point, pcl_point_to_plane, pcl_gicp (PCL)
@@ -196,6 +208,8 @@ icp_refine:
   dof: "all"
   # source points used at most (seeded random subsample)
   max_source_points: 60000
+  # source points used by every stage but the last (seeded random subsample; the last stage uses them all)
+  coarse_source_points: 8000
 # merge: city points inside the UAV footprint removed
 merge:
   # width in metres of the blend band inside the footprint edge (0 = remove every city point inside)
@@ -216,9 +230,9 @@ quality:
   residual_ok_per_spacing: 0.1
   # metres: median point-to-plane residual above which the fusion failed
   residual_failed: 0.5
-  # metres: final seam-gap p95 at or below which the seam is ok
+  # metres: final seam p95 (per border-band cell, the median of city ground z minus the corrected UAV ground surface) at or below which the seam is ok
   seam_p95_ok: 0.3
-  # metres: final seam-gap p95 above which the fusion failed
+  # metres: final seam p95 (as seam_p95_ok) above which the fusion failed
   seam_p95_failed: 0.75
   # metres: largest |dz| of the non-rigid field that is ok; above twice this the fusion failed
   field_bound: 2.5

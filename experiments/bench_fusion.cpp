@@ -324,7 +324,19 @@ struct SweepCase {
   double seam_p95 = 0, floor_p95 = 0, seconds = 0;
   Quality quality;
   double global_ambiguity = 0;
+  std::vector<double> stage_xy;  // xy RMSE (m) of the rigid pose after global, ICP 1, ICP 2, the last step
 };
+
+// xy RMSE of the UAV moved by the rigid world transform T against the truth (every 7th point).
+double rigid_xy_rmse(const PointCloud& uav, const PointCloud& truth, const Eigen::Matrix4d& T) {
+  double s = 0;
+  size_t n = 0;
+  for (size_t i = 0; i < uav.size(); i += 7, ++n) {
+    const Eigen::Vector3d p = T.block<3, 3>(0, 0) * uav.world(i) + T.block<3, 1>(0, 3);
+    s += (p - truth.world(i)).head<2>().squaredNorm();
+  }
+  return n ? std::sqrt(s / double(n)) : 0;
+}
 
 // Random case within the capture range: offsets <= 30 m horizontally and 10 m vertically,
 // yaw <= 15 deg, bowl <= 1.5 m, city density 0.3-4 pts/m2 (log-uniform, at most the source's), crops 60-150 m.
@@ -362,11 +374,35 @@ void run_case(SweepCase& c, const PointCloud& src, const FuseConfig& cfg) {
     c.seam_p95 = seam_of(uc, k.city, cfg).p95;
     c.verdict = r.quality.verdict;
     c.quality = r.quality;
+    for (const char* st : {"after_global", "after_icp_full", "after_icp_crop"})
+      for (const auto& rec : r.stages)
+        if (rec.name == st) c.stage_xy.push_back(rigid_xy_rmse(k.uav, k.truth, rec.total_world));
+    c.stage_xy.push_back(c.err.rmse_xy);
     for (const auto& s : r.quality.reasons) c.reasons += (c.reasons.empty() ? "" : "; ") + s;
-    if (std::getenv("SWEEP_DEBUG"))
+    if (std::getenv("SWEEP_DEBUG")) {
+      // Residual error split: mean xy offset, yaw about the centroid, z mean.
+      Eigen::Vector3d m = Eigen::Vector3d::Zero(), ct = Eigen::Vector3d::Zero();
+      for (size_t i = 0; i < uc.size(); ++i) {
+        m += uc.world(i) - k.truth.world(i);
+        ct += k.truth.world(i);
+      }
+      m /= double(uc.size());
+      ct /= double(uc.size());
+      double num = 0, den = 0;
+      for (size_t i = 0; i < uc.size(); ++i) {
+        Eigen::Vector2d a = (k.truth.world(i) - ct).head<2>(), d = (uc.world(i) - k.truth.world(i)).head<2>() - m.head<2>();
+        num += a.x() * d.y() - a.y() * d.x();
+        den += a.squaredNorm();
+      }
+      std::fprintf(stderr, "debug: mean error %.3f %.3f %.3f m, yaw error %.4f deg\n", m.x(), m.y(), m.z(),
+                   num / den * 180 / M_PI);
+      for (const auto& rec : r.stages)
+        std::fprintf(stderr, "debug: stage %-15s its %3d conv %d fit %.3f rmse %.3f %.3f s %s\n", rec.name.c_str(),
+                     rec.icp.iterations, int(rec.icp.converged), rec.icp.fitness, rec.icp.rmse, rec.seconds, rec.note.c_str());
       std::fprintf(stderr, "debug: overlap gap median %.3f p95 %.3f cells %zu; field rms %.3f obs %zu outliers %zu\n",
                    r.stages.back().overlap.median, r.stages.back().overlap.p95, r.stages.back().overlap.cells,
                    r.field_stats.rms_residual, r.field_stats.observations, r.field_stats.outliers);
+    }
   } catch (const Error& e) {
     c.seconds = since(t0);
     c.verdict = "error";
@@ -381,9 +417,9 @@ double quantile(std::vector<double> v, double q) {
 }
 
 void print_sweep(const std::vector<SweepCase>& cases, double rmse_ok, double seam_ratio_ok) {
-  std::printf("%3s %-28s %-13s %5s %6s %6s %6s %6s %6s | %7s %6s %6s %6s %6s %5s %7s %6s %6s %6s %5s %-8s %s\n", "id", "source",
+  std::printf("%3s %-28s %-13s %5s %6s %6s %6s %6s %6s | %7s %6s %6s %6s %6s %5s %7s %6s %6s %6s %5s %-23s %-8s %s\n", "id", "source",
               "crop (m)", "dens", "dx", "dy", "dz", "yaw", "bowl", "rmse", "xy", "z", "seam95", "floor", "ratio", "overlap", "resid",
-              "xy_c", "ambig", "s", "verdict", "reasons / error");
+              "xy_c", "ambig", "s", "xy: global/icp1/icp2/end", "verdict", "reasons / error");
   std::vector<double> rmse_all, rmse_succ, ratio_all, secs;
   size_t success = 0, ok_bad = 0, n_ok = 0, n_suspect = 0, n_failed = 0, n_error = 0, fail_flagged = 0, fail_total = 0;
   for (const auto& c : cases) {
@@ -392,12 +428,18 @@ void print_sweep(const std::vector<SweepCase>& cases, double rmse_ok, double sea
     const bool succ = ran && c.err.rmse <= rmse_ok && ratio <= seam_ratio_ok;
     char crop[32];
     std::snprintf(crop, sizeof crop, "%.0fx%.0f", c.gen.crop_size[0], c.gen.crop_size[1]);
-    std::printf("%3d %-28s %-13s %5.2f %6.1f %6.1f %6.1f %6.1f %6.2f | %7.4f %6.3f %6.3f %6.3f %6.3f %5.2f %7.3f %6.3f %6.3f %6.3f %5.2f %-8s %s\n",
+    std::string stages;
+    for (double x : c.stage_xy) {
+      char b[16];
+      std::snprintf(b, sizeof b, "%s%.3f", stages.empty() ? "" : "/", x);
+      stages += b;
+    }
+    std::printf("%3d %-28s %-13s %5.2f %6.1f %6.1f %6.1f %6.1f %6.2f | %7.4f %6.3f %6.3f %6.3f %6.3f %5.2f %7.3f %6.3f %6.3f %6.3f %5.2f %-23s %-8s %s\n",
                 c.id, c.source.c_str(), crop, c.gen.city_density > 0 ? c.gen.city_density : c.source_density,
                 c.gen.offset[0], c.gen.offset[1], c.gen.offset[2], c.gen.yaw_deg, c.gen.bowl, ran ? c.err.rmse : NAN,
                 ran ? c.err.rmse_xy : NAN, ran ? c.err.rmse_z : NAN,
                 ran ? c.seam_p95 : NAN, c.floor_p95, ran ? ratio : NAN, c.quality.overlap_ratio, c.quality.residual_median,
-                c.quality.xy_constraint, c.quality.ambiguity, c.seconds, c.verdict.c_str(),
+                c.quality.xy_constraint, c.quality.ambiguity, c.seconds, stages.c_str(), c.verdict.c_str(),
                 ran ? c.reasons.c_str() : c.error.c_str());
     secs.push_back(c.seconds);
     if (ran) {

@@ -23,6 +23,7 @@ struct IcpConfig {
   double translation_epsilon = 5e-4;       // metres
   int neighbours = 10;                     // k for target normals / covariances
   size_t max_source_points = 60000;        // random (seeded) subsample of the source above this
+  size_t coarse_source_points = 8000;      // every stage but the last uses a subsample of this many source points
   std::string dof = "all";                 // all | z_tilt (z translation + roll/pitch) | z (z translation only)
   template <class V>
   void visit(V& v) {
@@ -47,6 +48,9 @@ struct IcpConfig {
     v("dof", dof, "degrees of freedom estimated (point_to_plane, gicp): all, z_tilt (z translation, roll, pitch) or z",
       config::one_of({"all", "z_tilt", "z"}));
     v("max_source_points", max_source_points, "source points used at most (seeded random subsample)", config::positive<size_t>());
+    v("coarse_source_points", coarse_source_points,
+      "source points used by every stage but the last (seeded random subsample; the last stage uses them all)",
+      config::positive<size_t>());
   }
 };
 
@@ -92,6 +96,8 @@ IcpResult icp(const std::vector<Eigen::Vector3d>& source, const IcpTarget& targe
 std::vector<Eigen::Vector3d> voxel_downsample(const std::vector<Eigen::Vector3d>& pts, double voxel);
 // Applies a 4x4 rigid transform.
 std::vector<Eigen::Vector3d> transformed(const std::vector<Eigen::Vector3d>& pts, const Eigen::Matrix4d& T);
+// Indices of a seeded random subsample of [0, size) to at most n (ascending; all when size <= n).
+std::vector<size_t> subsample_indices(size_t size, size_t n, uint64_t seed);
 // Seeded random subsample to at most n points (order kept).
 std::vector<Eigen::Vector3d> subsample(const std::vector<Eigen::Vector3d>& pts, size_t n, uint64_t seed);
 // Rotation angle (degrees) and translation norm of a rigid transform.

@@ -8,6 +8,7 @@
 #include <memory>
 #include <cmath>
 #include <sstream>
+#include <unordered_set>
 
 #include "data/core/error.hpp"
 #include "data/io/crs.hpp"
@@ -144,6 +145,7 @@ struct Work {
   std::unique_ptr<IcpTarget> crop_target;
   double city_spacing = 1;                     // mean xy spacing of the city crop
   SeamField field;                             // local frame
+  std::vector<Eigen::Vector2d> field_obs_xy;   // where the last field fit had observations (local)
 };
 
 // A stage after an ICP that replaced T by `total`: step and total transforms, seam, time.
@@ -410,22 +412,120 @@ void ground_step(Work& w) {
   log::info("steps 3-5 ground border: " + gap_text(s.seam));
 }
 
-// The seam field fitted to the ground differences under the rigid transform Tc.
+// Per cell of the city ground inside the footprint fp: the median of (city
+// ground z - the height of the UAV ground surface under it), the UAV moved by
+// Tc and then `field`. The UAV ground is dense, so its local planes do not
+// smooth the terrain the way planes through a sparse city's points do.
+std::vector<GroundDiff> city_ground_differences(const Work& w, const Eigen::Matrix4d& Tc, const SeamField* field,
+                                                const Footprint& fp) {
+  std::vector<Eigen::Vector3d> ug = transformed(w.uav_ground, Tc);
+  if (field)
+    for (auto& p : ug) p.z() += field->eval(p.x(), p.y());
+  GroundSurface uav_surface(ug, w.cfg.border.neighbours, std::max(1.0, 4.0 * w.cfg.ground_voxel));
+  std::vector<Eigen::Vector3d> city;
+  for (const auto& p : w.city_crop_ground)
+    if (fp.contains(p.x(), p.y())) city.push_back(p);
+  return ground_differences(city, uav_surface, fp, w.r.cell);
+}
+
+// The seam field fitted to the ground differences under the rigid transform Tc:
+// city ground points against the UAV ground surface (field_observations
+// city_points), or UAV ground cells against the city ground surface (uav_cells).
 SeamField fit_field(Work& w, const Eigen::Matrix4d& Tc) {
   const FuseConfig& cfg = w.cfg;
-  StageRecord tmp;
+  const Footprint fp = Footprint::from_points3(transformed(w.hull_pts, Tc));
   std::vector<GroundDiff> diffs;
-  Footprint fp;
-  measure(w.gc, Tc, nullptr, tmp, &diffs, &fp);
+  double sign = -1;  // the field value is city minus UAV
+  if (cfg.field_observations == "city_points") {
+    diffs = city_ground_differences(w, Tc, nullptr, fp);
+    sign = 1;
+  } else {
+    StageRecord tmp;
+    measure(w.gc, Tc, nullptr, tmp, &diffs);
+  }
   std::vector<FieldObservation> obs;
   obs.reserve(diffs.size());
   for (const auto& d : diffs) {
     if (d.border_distance < -cfg.border.band_width) continue;  // far outside the footprint: not UAV ground
     double wt = d.border_distance <= cfg.border.band_width ? cfg.field.border_weight : 1.0;
-    obs.push_back({d.x, d.y, -d.gap, wt * std::min(1.0, d.count / 3.0)});
+    obs.push_back({d.x, d.y, sign * d.gap, wt * std::min(1.0, d.count / 3.0)});
   }
   if (obs.empty()) throw Error(w.uav_name, "no ground found where the UAV and city ground overlap (non-rigid step)");
+  w.field_obs_xy.clear();
+  for (const auto& o : obs) w.field_obs_xy.emplace_back(o.x, o.y);
   return fit_seam_field(obs, fp.min(), fp.max(), cfg.field, &w.r.field_stats);
+}
+
+// The refinement ICP: the field-corrected UAV (rigid T, then the field) and the
+// city crop. city_to_uav registers the city points inside the footprint onto
+// the dense UAV surface (accurate normals) and inverts the result.
+IcpResult refine_icp(Work& w) {
+  const FuseConfig& cfg = w.cfg;
+  std::vector<Eigen::Vector3d> corr = transformed(w.src, w.T);
+  for (auto& p : corr) p.z() += w.field.eval(p.x(), p.y());
+  const Eigen::Matrix4d I = Eigen::Matrix4d::Identity();
+  if (cfg.refine_direction == "uav_to_city") return icp(corr, *w.crop_target, I, cfg.icp_refine, "non-rigid refinement ICP");
+  const Footprint fp = Footprint::from_points3(corr);
+  std::vector<Eigen::Vector3d> city;
+  for (const auto& p : w.crop_target->points())
+    if (fp.signed_distance(p.x(), p.y()) >= 1.0) city.push_back(p);
+  IcpTarget uav(std::move(corr));
+  IcpResult r = icp(city, uav, I, cfg.icp_refine, "non-rigid refinement ICP (city onto UAV)");
+  r.transform = r.transform.inverse().eval();
+  return r;
+}
+
+// The rigid roll/pitch (about the footprint's ground centroid, local frame) that
+// produces the tilt of the field's best-fit plane over the supported footprint.
+Eigen::Matrix4d field_tilt(const Work& w) {
+  const std::vector<Eigen::Vector3d> hull = transformed(w.hull_pts, w.T);
+  const Footprint fp = Footprint::from_points3(hull);
+  const double step = std::max(1.0, 0.5 * w.field.spacing());
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero(), c = Eigen::Vector3d::Zero();
+  // Only where the field rests on observations: elsewhere it is the smoothness
+  // term's extrapolation (water, large buildings), not a measured tilt.
+  std::unordered_set<int64_t> seen;
+  auto key = [step](double x, double y) {
+    return (int64_t(std::floor(x / step)) << 32) ^ (int64_t(std::floor(y / step)) & 0xffffffff);
+  };
+  for (const auto& o : w.field_obs_xy) seen.insert(key(o.x(), o.y()));
+  auto supported = [&](double x, double y) {
+    for (int dj = -1; dj <= 1; ++dj)
+      for (int di = -1; di <= 1; ++di)
+        if (seen.count(key(x + di * step, y + dj * step))) return true;
+    return false;
+  };
+  std::vector<Eigen::Vector2d> xy;
+  for (double y = fp.min().y(); y <= fp.max().y(); y += step)
+    for (double x = fp.min().x(); x <= fp.max().x(); x += step)
+      if (fp.contains(x, y) && supported(x, y)) xy.emplace_back(x, y);
+  if (xy.size() < 3) return Eigen::Matrix4d::Identity();
+  for (const auto& p : xy) c.head<2>() += p;
+  c.head<2>() /= double(xy.size());
+  for (const auto& p : xy) {
+    const Eigen::Vector3d row(1, p.x() - c.x(), p.y() - c.y());
+    A += row * row.transpose();
+    b += row * w.field.eval(p.x(), p.y());
+  }
+  const Eigen::Vector3d plane = A.ldlt().solve(b);  // dz = a + gx (x - cx) + gy (y - cy)
+  for (const auto& p : transformed(w.uav_ground, w.T)) c.z() += p.z();
+  c.z() /= double(std::max<size_t>(1, w.uav_ground.size()));
+  const Eigen::Vector3d omega(plane[2], -plane[1], 0);  // (omega x d).z = gx dx + gy dy
+  if (!omega.allFinite() || omega.norm() < 1e-12) return Eigen::Matrix4d::Identity();
+  Eigen::Matrix4d R = Eigen::Matrix4d::Identity();
+  R.block<3, 3>(0, 0) = Eigen::AngleAxisd(omega.norm(), omega.normalized()).toRotationMatrix();
+  return translation(c) * R * translation(-c);
+}
+
+// Field fit under w.T, its tilt moved into w.T (tilt_to_rigid) and the field refitted; returns that rigid step.
+Eigen::Matrix4d fit_field_and_tilt(Work& w) {
+  w.field = fit_field(w, w.T);
+  if (!w.cfg.tilt_to_rigid) return Eigen::Matrix4d::Identity();
+  const Eigen::Matrix4d tilt = field_tilt(w);
+  w.T = tilt * w.T;
+  w.field = fit_field(w, w.T);
+  return tilt;
 }
 
 // Beyond the paper: the non-rigid vertical field. The bowl biased the rigid
@@ -435,24 +535,21 @@ void nonrigid_step(Work& w) {
   const FuseConfig& cfg = w.cfg;
   if (!cfg.field.enabled) return;
   auto t0 = Clock::now();
-  w.field = fit_field(w, w.T);
+  Eigen::Matrix4d step = fit_field_and_tilt(w);
   IcpResult refine;
-  Eigen::Matrix4d step = Eigen::Matrix4d::Identity();
   for (int round = 0; round < cfg.refine_rounds; ++round) {
-    std::vector<Eigen::Vector3d> corr = transformed(w.src, w.T);
-    for (auto& p : corr) p.z() += w.field.eval(p.x(), p.y());
-    refine = icp(corr, *w.crop_target, Eigen::Matrix4d::Identity(), cfg.icp_refine, "non-rigid refinement ICP");
+    refine = refine_icp(w);
     step = refine.transform * step;
     w.T = refine.transform * w.T;
-    w.field = fit_field(w, w.T);
+    step = fit_field_and_tilt(w) * step;
   }
   StageRecord s;
   s.name = "after_nonrigid";
+  s.step_world = to_world(step, w.r.origin);
   if (cfg.refine_rounds > 0) {
     s.has_icp = true;
     s.icp = refine;
     s.icp.transform = step;
-    s.step_world = to_world(step, w.r.origin);
   }
   s.total_world = to_world(w.T, w.r.origin);
   measure(w.gc, w.T, &w.field, s);
@@ -493,8 +590,13 @@ void finish(Work& w) {
   const FieldFitStats& fs = r.field_stats;
   q.field_support = q.has_field ? double(fs.observations) / double(std::max(1, fs.grid_x * fs.grid_y)) : 0.0;
   measure_overlap(corr, *w.crop_target, w.cfg.icp_crop.neighbours, dist, q);
-  q.seam_valid = r.stages.back().seam.valid();
-  q.seam_p95 = r.stages.back().seam.p95;
+  // The seam of the verdict: city ground points against the corrected UAV ground surface
+  // (the stages' seam gap, UAV ground against planes through the city ground, also
+  // measures how rough the terrain is between sparse city points).
+  const Footprint fp = Footprint::from_points3(transformed(w.hull_pts, w.T));
+  const SeamGapStats seam = seam_gap(city_ground_differences(w, w.T, &w.field, fp), w.cfg.border.band_width);
+  q.seam_valid = seam.valid();
+  q.seam_p95 = seam.p95;
   q.has_ambiguity = r.has_global;
   q.ambiguity = r.global.ambiguity;
   judge(q, w.cfg.quality);
@@ -610,6 +712,7 @@ FusionResult fuse_files(const FuseFiles& f, const FuseConfig& cfg) {
   ex.seconds_read = since(t0);
   auto t1 = Clock::now();
   FusionResult r = fuse(uav, city, cfg, f.uav, f.city);
+  ex.seconds_register = since(t1);
   PointCloud uc = corrected_uav(uav, r);
   PointCloud fused = merged_cloud(city, uc, r, cfg, &ex.merge);
   ex.seconds_fuse = since(t1);

@@ -4,8 +4,11 @@
 //   x/y shift, fusion/global_search.hpp) -> ICP on the full downsampled clouds -> crop the city
 //   to the UAV footprint + buffer, ICP again -> ground of both inputs -> ICP
 //   of the UAV ground in the border band against the city ground, x/y
-//   translation zeroed, composed -> non-rigid vertical seam field -> quality
-//   figures and verdict (fusion/quality.hpp) -> merge.
+//   translation zeroed, composed -> non-rigid vertical seam field (fitted to
+//   city ground points against the dense UAV ground surface; its planar tilt
+//   moved into the rigid transform as roll/pitch; a refinement ICP of the city
+//   onto the field-corrected UAV, field refitted) -> quality figures and
+//   verdict (fusion/quality.hpp) -> merge.
 //
 // For the mesh engineer: fuse() returns a FusionResult; apply it to a vertex
 // given in the UAV input's world coordinates (its own CRS) with
@@ -66,6 +69,9 @@ struct FuseConfig {
   GroundBorderConfig border;   // step 4 band and the seam-gap measure
   SeamFieldConfig field;       // non-rigid step
   int refine_rounds = 1;       // non-rigid step: rigid re-registration of the field-corrected UAV, field refitted
+  std::string refine_direction = "city_to_uav";  // city_to_uav (city points onto the dense UAV surface) | uav_to_city
+  bool tilt_to_rigid = true;   // the field's best-fit plane over the footprint becomes roll/pitch of the rigid transform
+  std::string field_observations = "city_points";  // city_points (city ground vs UAV ground surface) | uav_cells
   IcpConfig icp_refine;        // the refinement ICP
   MergeConfig merge;
   QualityConfig quality;       // quality figures and verdict
@@ -96,6 +102,19 @@ struct FuseConfig {
     v.section("field", field, "beyond the paper: non-rigid vertical seam field");
     v("refine_rounds", refine_rounds, "non-rigid step: rounds of rigid re-registration of the field-corrected UAV against the city crop, each followed by a field refit (0 = none)",
       config::in_range<int>(0, 10));
+    v("refine_direction", refine_direction,
+      "direction of the refinement ICP: city_to_uav (the city crop's points registered onto the dense, field-corrected UAV "
+      "surface, then inverted: the sparse city's coarse normals cannot bias x/y) or uav_to_city",
+      config::one_of({"city_to_uav", "uav_to_city"}));
+    v("tilt_to_rigid", tilt_to_rigid,
+      "non-rigid step: the tilt of the field's best-fit plane over the footprint is moved into the rigid transform "
+      "(roll/pitch about the footprint centre) and the field refitted: a tilt is rigid (it also moves raised points "
+      "sideways), so the field keeps only what no rigid motion explains");
+    v("field_observations", field_observations,
+      "what the non-rigid field is fitted to: city_points (per cell, the median of city ground point z minus the UAV "
+      "ground surface under it: unbiased where the city is sparse) or uav_cells (per cell, the median of UAV ground z "
+      "minus a plane through the nearest city ground points, the seam-gap measure)",
+      config::one_of({"city_points", "uav_cells"}));
     v.section("icp_refine", icp_refine, "the refinement ICP of the non-rigid step");
     v.section("merge", merge, "merge: city points inside the UAV footprint removed");
     v.section("quality", quality, "quality figures and the verdict ok / suspect / failed (--strict fails on anything but ok)");

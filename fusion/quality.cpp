@@ -85,7 +85,8 @@ void judge(Quality& q, const QualityConfig& cfg) {
                              "median point-to-plane distance (m) of the overlapping UAV points to the city surface"));
   q.figures.push_back(figure("seam_p95", q.seam_valid ? q.seam_p95 : std::numeric_limits<double>::infinity(),
                              cfg.seam_p95_ok, cfg.seam_p95_failed, false,
-                             "seam-gap p95 (m) after the last step (infinite: no border ground overlap)"));
+                             "seam p95 (m) after the last step: per border-band cell, the median of city ground z minus the corrected UAV "
+                             "ground surface (infinite: no border ground overlap)"));
   q.figures.push_back(figure("field_max_abs_dz", q.field_max_abs_dz, cfg.field_bound, 2.0 * cfg.field_bound, false,
                              "largest |dz| (m) of the non-rigid field, against its bound field_bound"));
   if (q.has_field)

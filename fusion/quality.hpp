@@ -28,7 +28,7 @@ struct QualityConfig {
   double residual_ok = 0.08;         // metres: median point-to-plane residual of the overlapping UAV points ...
   double residual_ok_per_spacing = 0.10;  // ... plus this times the city point spacing (sparse cities: coarser normals)
   double residual_failed = 0.50;
-  double seam_p95_ok = 0.30;         // metres: seam-gap p95 after the last step
+  double seam_p95_ok = 0.30;         // metres: p95 over the border-band cells of |city ground - corrected UAV ground surface|
   double seam_p95_failed = 0.75;
   double field_support_ok = 1.0;     // field observations per B-spline control point below which the field is under-determined
   double field_bound = 2.5;          // metres: largest |dz| the non-rigid field may reach (ok); 2x = failed
@@ -51,8 +51,8 @@ struct QualityConfig {
       config::non_negative<double>());
     v("residual_failed", residual_failed, "metres: median point-to-plane residual above which the fusion failed",
       config::positive<double>());
-    v("seam_p95_ok", seam_p95_ok, "metres: final seam-gap p95 at or below which the seam is ok", config::positive<double>());
-    v("seam_p95_failed", seam_p95_failed, "metres: final seam-gap p95 above which the fusion failed", config::positive<double>());
+    v("seam_p95_ok", seam_p95_ok, "metres: final seam p95 (per border-band cell, the median of city ground z minus the corrected UAV ground surface) at or below which the seam is ok", config::positive<double>());
+    v("seam_p95_failed", seam_p95_failed, "metres: final seam p95 (as seam_p95_ok) above which the fusion failed", config::positive<double>());
     v("field_bound", field_bound, "metres: largest |dz| of the non-rigid field that is ok; above twice this the fusion failed",
       config::positive<double>());
     v("field_support_ok", field_support_ok,

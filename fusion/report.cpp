@@ -130,7 +130,8 @@ Json report_document(const FusionResult& r, const ReportExtras& e) {
                     {"city_kept_in_blend_band", e.merge.city_kept_in_blend},
                     {"uav_points", e.merge.uav_points}};
   o["apply"] = apply_json(r);
-  o["seconds"] = Json{{"read", e.seconds_read}, {"fuse", e.seconds_fuse}, {"write", e.seconds_write}};
+  o["seconds"] = Json{{"read", e.seconds_read}, {"fuse", e.seconds_fuse}, {"register", e.seconds_register},
+                      {"write", e.seconds_write}};
   return o;
 }
 

@@ -16,6 +16,7 @@ struct ReportExtras {
   size_t uav_points = 0, city_points = 0;
   MergeStats merge;
   double seconds_read = 0, seconds_fuse = 0, seconds_write = 0;
+  double seconds_register = 0;  // fuse(): the registration alone (part of seconds_fuse)
 };
 
 using Json = nlohmann::ordered_json;

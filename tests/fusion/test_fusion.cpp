@@ -326,6 +326,22 @@ TEST(Pipeline, RecoversRigidOffsetAndClosesTheSeam) {
   EXPECT_GT(rmse_vs_truth(p, corrected_uav(p.uav, rr)), rmse_vs_truth(p, uc));
 }
 
+TEST(Pipeline, FieldTiltBecomesRigidRollAndPitch) {
+  // A 0.3 degree roll and a bowl. The field fitted to the ground alone would take
+  // the roll's vertical part and leave the roofs 5 cm sideways; moved into the
+  // rigid transform (tilt_to_rigid), the rotation undoes the roll.
+  Eigen::Matrix4d D = rigid(2.0, Eigen::Vector3d(2.0, 1.0, 0.5));
+  D.block<3, 3>(0, 0) = D.block<3, 3>(0, 0) * Eigen::AngleAxisd(0.3 * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  Pair p = make_pair(D, 0.6);
+  FuseConfig cfg = fast_config();
+  ASSERT_TRUE(cfg.tilt_to_rigid);
+  FusionResult r = fuse(p.uav, p.city, cfg);
+  const Eigen::Matrix3d E = r.transform.block<3, 3>(0, 0) * D.block<3, 3>(0, 0);  // identity when undone
+  EXPECT_LT(Eigen::AngleAxisd(E).angle() * 180 / M_PI, 0.05);
+  EXPECT_LT(rmse_vs_truth(p, corrected_uav(p.uav, r)), 0.05);
+  EXPECT_EQ(r.quality.verdict, "ok");
+}
+
 TEST(Pipeline, GroundStepHasNoXyTranslation) {
   // A pure vertical offset: the border-ground step may only move things vertically (and tilt).
   Pair p = make_pair(rigid(0.0, Eigen::Vector3d(0, 0, 0.6)), 0.0);
