@@ -7,6 +7,7 @@
 #include <unordered_map>
 
 #include "data/core/error.hpp"
+#include "data/geom/covariance.hpp"
 #include "data/geom/neighbors.hpp"
 
 namespace terraseg::fusion {
@@ -40,21 +41,16 @@ void IcpTarget::knn(const Eigen::Vector3d& q, size_t k, std::vector<size_t>& idx
 }
 
 namespace {
-// Eigen decomposition of the neighbourhood covariance of p's k neighbours.
-bool local_cov(const IcpTarget& t, const Eigen::Vector3d& q, int k, Eigen::Matrix3d& cov) {
+// Covariance shape of q's k nearest target points (data/geom/covariance.hpp,
+// the project's one estimator); false with fewer than 3 neighbours.
+bool local_shape_of(const IcpTarget& t, const Eigen::Vector3d& q, int k, LocalShape& shape) {
   std::vector<size_t> idx;
   std::vector<double> d2;
   t.knn(q, size_t(k), idx, d2);
   if (idx.size() < 3) return false;
-  Eigen::Vector3d m = Eigen::Vector3d::Zero();
-  for (size_t i : idx) m += t.points()[i];
-  m /= double(idx.size());
-  cov.setZero();
-  for (size_t i : idx) {
-    Eigen::Vector3d d = t.points()[i] - m;
-    cov += d * d.transpose();
-  }
-  cov /= double(idx.size());
+  CovarianceSums sums;
+  for (size_t i : idx) sums.add(t.points()[i], q);
+  shape = local_shape(sums);
   return true;
 }
 
@@ -95,14 +91,13 @@ std::vector<Eigen::Matrix3d> gicp_covs(const IcpTarget& t, int k) {
   std::vector<Eigen::Matrix3d> out(t.size());
 #pragma omp parallel for schedule(static)
   for (long i = 0; i < long(t.size()); ++i) {
-    Eigen::Matrix3d c;
-    if (!local_cov(t, t.points()[size_t(i)], k, c)) {
+    LocalShape sh;
+    if (!local_shape_of(t, t.points()[size_t(i)], k, sh)) {
       out[size_t(i)] = Eigen::Matrix3d::Identity();
       continue;
     }
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(c);
     Eigen::Vector3d ev(1e-3, 1.0, 1.0);  // plane-like: thin along the normal (smallest eigenvalue)
-    out[size_t(i)] = es.eigenvectors() * ev.asDiagonal() * es.eigenvectors().transpose();
+    out[size_t(i)] = sh.eigenvectors * ev.asDiagonal() * sh.eigenvectors.transpose();
   }
   return out;
 }
@@ -113,10 +108,8 @@ const std::vector<Eigen::Vector3d>& IcpTarget::normals(int k) const {
   normals_.assign(pts_.size(), Eigen::Vector3d::UnitZ());
 #pragma omp parallel for schedule(static)
   for (long i = 0; i < long(pts_.size()); ++i) {
-    Eigen::Matrix3d c;
-    if (!local_cov(*this, pts_[size_t(i)], k, c)) continue;
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(c);
-    normals_[size_t(i)] = es.eigenvectors().col(0).normalized();
+    LocalShape sh;
+    if (local_shape_of(*this, pts_[size_t(i)], k, sh)) normals_[size_t(i)] = sh.normal;
   }
   return normals_;
 }
@@ -165,20 +158,25 @@ std::vector<Eigen::Vector3d> transformed(const std::vector<Eigen::Vector3d>& pts
   return out;
 }
 
-std::vector<Eigen::Vector3d> subsample(const std::vector<Eigen::Vector3d>& pts, size_t n, uint64_t seed) {
-  if (pts.size() <= n) return pts;
-  std::mt19937_64 rng(seed);
-  std::vector<size_t> idx(pts.size());
+std::vector<size_t> subsample_indices(size_t size, size_t n, uint64_t seed) {
+  std::vector<size_t> idx(size);
   for (size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+  if (size <= n) return idx;
+  std::mt19937_64 rng(seed);
   for (size_t i = 0; i < n; ++i) {
     std::uniform_int_distribution<size_t> d(i, idx.size() - 1);
     std::swap(idx[i], idx[d(rng)]);
   }
   idx.resize(n);
   std::sort(idx.begin(), idx.end());
+  return idx;
+}
+
+std::vector<Eigen::Vector3d> subsample(const std::vector<Eigen::Vector3d>& pts, size_t n, uint64_t seed) {
+  if (pts.size() <= n) return pts;
   std::vector<Eigen::Vector3d> out;
   out.reserve(n);
-  for (size_t i : idx) out.push_back(pts[i]);
+  for (size_t i : subsample_indices(pts.size(), n, seed)) out.push_back(pts[i]);
   return out;
 }
 
@@ -386,12 +384,16 @@ IcpResult icp(const std::vector<Eigen::Vector3d>& source_in, const IcpTarget& ta
     return pcl_icp(source_in, target, init, cfg, where);
   }
   const IcpProblem p = prepare_problem(source_in, target, cfg, where);
-  std::vector<size_t> active(p.src.size());
-  for (size_t i = 0; i < active.size(); ++i) active[i] = i;
+  // Every stage but the last runs on a subsample: it only has to bring the
+  // pose within reach of the next, smaller correspondence distance.
+  const std::vector<size_t> all_idx = subsample_indices(p.src.size(), p.src.size(), 0);
+  const std::vector<size_t> coarse_idx = subsample_indices(p.src.size(), cfg.coarse_source_points, 43);
   IcpResult res;
   Eigen::Matrix4d T = init;
   std::vector<long> corr(p.src.size());
-  for (const double dmax : cfg.distances) {  // one stage per correspondence distance, coarse to fine
+  for (size_t stage = 0; stage < cfg.distances.size(); ++stage) {  // coarse to fine correspondence distances
+    const double dmax = cfg.distances[stage];
+    const std::vector<size_t>& active = stage + 1 < cfg.distances.size() ? coarse_idx : all_idx;
     const double kscale = cfg.kernel_scale > 0 ? cfg.kernel_scale : dmax / 3.0;
     res.converged = false;
     for (int it = 0; it < cfg.max_iterations; ++it) {
