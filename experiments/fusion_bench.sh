@@ -8,12 +8,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 B=${1:-build}/bin
 OUT=${2:-/tmp/terraseg_fusion_bench}
-R=../shared/data/real
-export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
-export OMP_NUM_THREADS=${OMP_NUM_THREADS:-2}
+. experiments/fusion_common.sh
 mkdir -p "$OUT/montpellier" "$OUT/toronto" "$OUT/speed"
-M=$R/montpellier
-MTP=($M/77050_627755.las $M/77050_627760.las $M/77055_627755.las $M/77055_627760.las $M/77060_627755.las $M/77060_627760.las)
 
 echo "== Montpellier: 6 tiles merged; UAV crop 70 x 50 m, 2 cm noise; city thinned to 1 pt/m2, 5 cm noise;"
 echo "   offset 5/5/1 m, yaw 3 deg, bowl 1.0 m"

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Fusion speed (issue 18, item 7), beside the PCL point-to-point ICP baseline:
-#  - the Dutch pair: a 70 x 75 m crop of delft/ahn3_delft_2.las (~66k UAV points,
+#  - the Dutch pair: a 70 x 75 m crop of delft/ahn3_delft_2.las (~47k UAV points: fewer than the 66k of issue 18,
 #    2 cm noise, offset 5/5/1 m, yaw 3 deg, bowl 1 m) against the whole file thinned
 #    to 5.3 pts/m2 (~88k city points, 5 cm noise);
 #  - 2 x 1M: the Montpellier crop of fusion_bench.sh resampled to 1M UAV + 1M city points.
@@ -12,11 +12,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 B=${1:-build}/bin
 OUT=${2:-/tmp/terraseg_fusion_speed}
-R=../shared/data/real
-export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
-export OMP_NUM_THREADS=${OMP_NUM_THREADS:-2}
-M=$R/montpellier
-MTP=($M/77050_627755.las $M/77050_627760.las $M/77055_627755.las $M/77055_627760.las $M/77060_627755.las $M/77060_627760.las)
+. experiments/fusion_common.sh
 echo "== fusion speed, $OMP_NUM_THREADS threads, load average $(cut -d' ' -f1-3 /proc/loadavg), $(nproc) cores"
 mkdir -p "$OUT/dutch" "$OUT/million"
 "$B/terraseg-bench-fusion" generate --uav-source $R/delft/ahn3_delft_2.las --out "$OUT/dutch" \
