@@ -25,6 +25,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <random>
 #include <sstream>
 #include <string>
@@ -38,6 +39,7 @@
 #include "fusion/icp.hpp"
 #include "fusion/pipeline.hpp"
 #include "fusion/report.hpp"
+#include "infer/ground_mask.hpp"
 
 using namespace terraseg;
 using namespace terraseg::fusion;
@@ -325,7 +327,21 @@ struct SweepCase {
   Quality quality;
   double global_ambiguity = 0;
   std::vector<double> stage_xy;  // xy RMSE (m) of the rigid pose after global, ICP 1, ICP 2, the last step
+  // --ground-model: F1 of the model's ground against the files' ground class (-1: not run), its seconds
+  double ground_f1_uav = -1, ground_f1_city = -1, seconds_model = 0;
 };
+
+// F1 of a ground mask against the cloud's own ground class (2).
+double ground_f1(const GroundMask& mask, const PointCloud& c) {
+  size_t tp = 0, fp = 0, fn = 0;
+  for (size_t i = 0; i < mask.size(); ++i) {
+    const bool truth = c.has_classification() && c.classification[i] == 2;
+    tp += mask[i] && truth;
+    fp += mask[i] && !truth;
+    fn += !mask[i] && truth;
+  }
+  return tp ? 2.0 * double(tp) / double(2 * tp + fp + fn) : 0.0;
+}
 
 // xy RMSE of the UAV moved by the rigid world transform T against the truth (every 7th point).
 double rigid_xy_rmse(const PointCloud& uav, const PointCloud& truth, const Eigen::Matrix4d& T) {
@@ -362,12 +378,24 @@ GenOptions random_case(const PointCloud& src, double density, std::mt19937_64& r
   return g;
 }
 
-void run_case(SweepCase& c, const PointCloud& src, const FuseConfig& cfg) {
+// segmenter: the model's ground of both inputs (ground.source model), else the files' classes.
+void run_case(SweepCase& c, const PointCloud& src, const FuseConfig& cfg, ModelGroundSegmenter* segmenter) {
   Case k = make_case(src, nullptr, c.gen);
   c.floor_p95 = seam_of(k.truth, k.city, cfg).p95;
   auto t0 = Clock::now();
   try {
-    FusionResult r = fuse(k.uav, k.city, cfg, "case " + std::to_string(c.id) + " uav", "city");
+    FuseConfig use = cfg;
+    ModelGround mg;
+    if (segmenter) {
+      mg.uav = (*segmenter)(k.uav, "case " + std::to_string(c.id) + " uav");
+      mg.city = (*segmenter)(k.city, "case " + std::to_string(c.id) + " city");
+      c.ground_f1_uav = ground_f1(mg.uav, k.uav);
+      c.ground_f1_city = ground_f1(mg.city, k.city);
+      c.seconds_model = since(t0);
+      use.ground.source = "model";
+      t0 = Clock::now();
+    }
+    FusionResult r = fuse(k.uav, k.city, use, "case " + std::to_string(c.id) + " uav", "city", mg);
     c.seconds = since(t0);
     PointCloud uc = corrected_uav(k.uav, r);
     c.err = point_errors(k.truth, uc);
@@ -472,9 +500,20 @@ void print_sweep(const std::vector<SweepCase>& cases, double rmse_ok, double sea
               n_ok, n_suspect, n_failed, n_error, ok_bad, fail_flagged, fail_total);
   std::printf("registration seconds (fuse()): median %.2f p90 %.2f max %.2f\n", quantile(secs, 0.5), quantile(secs, 0.9),
               quantile(secs, 1.0));
+  std::vector<double> f1u, f1c, secm;
+  for (const auto& c : cases)
+    if (c.ground_f1_uav >= 0) {
+      f1u.push_back(c.ground_f1_uav);
+      f1c.push_back(c.ground_f1_city);
+      secm.push_back(c.seconds_model);
+    }
+  if (!f1u.empty())
+    std::printf("ground from the model (F1 against the files' class 2): UAV median %.3f min %.3f; city median %.3f min %.3f; "
+                "model seconds per case median %.2f\n",
+                quantile(f1u, 0.5), quantile(f1u, 0.0), quantile(f1c, 0.5), quantile(f1c, 0.0), quantile(secm, 0.5));
 }
 
-void sweep(const std::string& data, int n, uint64_t seed, const FuseConfig& cfg, int only) {
+void sweep(const std::string& data, int n, uint64_t seed, const FuseConfig& cfg, int only, ModelGroundSegmenter* segmenter) {
   std::mt19937_64 rng(seed);
   const auto& sources = sweep_sources();
   std::vector<SweepCase> cases;
@@ -498,7 +537,7 @@ void sweep(const std::string& data, int n, uint64_t seed, const FuseConfig& cfg,
       c.source_density = density;
       c.gen = random_case(src, density, rng, seed * 1000 + uint64_t(id));
       if (only >= 0 && id != only) continue;
-      run_case(c, src, cfg);
+      run_case(c, src, cfg, segmenter);
       std::fprintf(stderr, "case %d (%s): %s rmse %.4f seam %.3f floor %.3f %.2f s\n", id, c.source.c_str(),
                    c.verdict.c_str(), c.err.rmse, c.seam_p95, c.floor_p95, c.seconds);
       cases.push_back(c);
@@ -564,6 +603,9 @@ int main(int argc, char** argv) {
     sw->add_option("--seed", sweep_seed, "seed of the case draw");
     sw->add_option("--only", only, "run only this case id (the draw is the same)");
     sw->add_option("--set", sweep_sets, "key=value of the fusion config (as terraseg-fuse --set)");
+    std::string ground_model;
+    sw->add_option("--ground-model", ground_model,
+                   "checkpoint: both inputs' ground from its model G (ground.source model) instead of the files' classes");
     int rc = cli::parse(app, argc, argv);
     if (rc >= 0) return rc;
     if (sw->parsed()) {
@@ -571,7 +613,9 @@ int main(int argc, char** argv) {
       for (const auto& kv : sweep_sets) config::apply(cfg, config::override_node(kv), "--set " + kv);
       config::validate(cfg, "sweep --set");
       log::set_quiet(true);
-      sweep(data, n_cases, sweep_seed, cfg, only);
+      std::unique_ptr<ModelGroundSegmenter> segmenter;
+      if (!ground_model.empty()) segmenter = std::make_unique<ModelGroundSegmenter>(ground_model);
+      sweep(data, n_cases, sweep_seed, cfg, only, segmenter.get());
     } else if (gen->parsed()) {
       generate(g);
     } else if (ev->parsed()) {
