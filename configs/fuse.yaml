@@ -82,9 +82,9 @@ icp_crop:
   coarse_source_points: 8000
 # step 3: ground of both inputs
 ground:
-  # ground source: classification (the inputs' ASPRS classes), filter (the classical ground filter, data/ground_filter.hpp) or auto (classification where an input has ground classes, else the filter)
-  source: "classification"
-  # classical ground filter (PMF or CSF) for source filter / auto
+  # ground source: classification (the inputs' ASPRS classes), filter (the classical ground filter, data/label/ground_filter.hpp), model (G of the segmentation checkpoint, terraseg-fuse --checkpoint) or auto (classification where an input has at least min_points ground points by class, else the model; the filter where no model is available)
+  source: "auto"
+  # classical ground filter (PMF or CSF) for source filter
   filter:
     # ground filter: csf (cloth simulation) or pmf (progressive morphological)
     method: "pmf"
