@@ -178,6 +178,8 @@ field:
   robust_iterations: 5
   # metres; residuals below this are never treated as outliers
   min_outlier_threshold: 0.1
+  # low-order trend fitted (robustly) before the B-spline, which then carries only what is left and is held at 0 where no observation reaches: quadratic (a dome or a bend, as lens or boresight errors give; where there is no ground, e.g. water under a bridge, the field follows its curvature instead of extrapolating linearly) or none (the B-spline alone)
+  trend: "quadratic"
 # non-rigid step: rounds of rigid re-registration of the field-corrected UAV against the city crop, each followed by a field refit (0 = none)
 refine_rounds: 1
 # direction of the refinement ICP: city_to_uav (the city crop's points registered onto the dense, field-corrected UAV surface, then inverted: the sparse city's coarse normals cannot bias x/y) or uav_to_city
@@ -186,6 +188,8 @@ refine_direction: "city_to_uav"
 tilt_to_rigid: true
 # what the non-rigid field is fitted to: city_points (per cell, the median of city ground point z minus the UAV ground surface under it: unbiased where the city is sparse) or uav_cells (per cell, the median of UAV ground z minus a plane through the nearest city ground points, the seam-gap measure)
 field_observations: "city_points"
+# field_observations city_points: ASPRS codes of surfaces as stable as the ground (17 bridge deck) that also give field observations, city points of these classes against the UAV surface of the same classes (where both inputs are classified): the field is then measured over water under a bridge instead of extrapolated; [] = ground only
+field_stable_classes: [17]
 # the refinement ICP of the non-rigid step
 icp_refine:
   # ICP variant: point_to_point, point_to_plane, gicp (own) or pcl_point_to_point, pcl_point_to_plane, pcl_gicp (PCL)

@@ -142,6 +142,8 @@ struct Work {
   GapContext gc;
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();  // rigid transform so far (local)
   std::vector<Eigen::Vector3d> city_crop_ground;
+  std::vector<Eigen::Vector3d> uav_stable, city_stable;  // field_stable_classes points (UAV downsampled, city near the UAV)
+  std::vector<Eigen::Vector3d> city_crop_stable;
   std::unique_ptr<IcpTarget> crop_target;
   double city_spacing = 1;                     // mean xy spacing of the city crop
   SeamField field;                             // local frame
@@ -248,6 +250,24 @@ std::vector<Eigen::Vector3d> near_uav(const Work& w, const std::vector<Eigen::Ve
   return out;
 }
 
+// Points of the field_stable_classes (bridge decks: surfaces as stable as the
+// ground) of both inputs, by class; none unless both have them.
+void select_stable(const PointCloud& uav, const PointCloud& city, double near, Work& w) {
+  const FuseConfig& cfg = w.cfg;
+  if (cfg.field_stable_classes.empty() || !uav.has_classification() || !city.has_classification()) return;
+  std::array<bool, 256> lut{};
+  for (int k : cfg.field_stable_classes) lut[size_t(k)] = true;
+  std::vector<Eigen::Vector3d> u, c;
+  for (size_t i = 0; i < uav.size(); ++i)
+    if (lut[uav.classification[i]]) u.push_back(w.U[i]);
+  for (size_t i = 0; i < city.size(); ++i)
+    if (lut[city.classification[i]]) c.push_back(w.C[i]);
+  c = near_uav(w, c, near);
+  if (u.size() < cfg.ground.min_points || c.size() < cfg.ground.min_points) return;
+  w.uav_stable = voxel_downsample(u, cfg.ground_voxel);
+  w.city_stable = std::move(c);
+}
+
 // Ground of both inputs (needed for the seam gap at every stage), the city ground surface, the ICP clouds.
 void select_ground(const PointCloud& uav, const PointCloud& city, Work& w) {
   const FuseConfig& cfg = w.cfg;
@@ -273,6 +293,7 @@ void select_ground(const PointCloud& uav, const PointCloud& city, Work& w) {
   }
   w.uav_ground = voxel_downsample(full, cfg.ground_voxel);
   w.uav_ground_raw = voxel_downsample(raw, cfg.ground_voxel);
+  select_stable(uav, city, near, w);
   w.surface = std::make_unique<GroundSurface>(w.city_ground, cfg.border.neighbours, 0.0);
   w.r.cell = resolve_cell(cfg.border, *w.surface);
   w.surface->set_max_radius(cfg.border.max_radius > 0 ? cfg.border.max_radius : 3.0 * w.r.cell);
@@ -356,6 +377,8 @@ void icp_crop_step(Work& w) {
                                  std::to_string(cfg.crop_buffer) + " m of the UAV footprint");
   for (const auto& p : w.city_ground)
     if (fp.contains_buffered(p.x(), p.y(), cfg.crop_buffer)) w.city_crop_ground.push_back(p);
+  for (const auto& p : w.city_stable)
+    if (fp.contains_buffered(p.x(), p.y(), cfg.crop_buffer)) w.city_crop_stable.push_back(p);
   Eigen::Vector2d lo, hi;
   bbox2(crop, lo, hi);
   w.city_spacing = std::sqrt(std::max(1.0, (hi - lo).prod()) / double(crop.size()));
@@ -416,16 +439,21 @@ void ground_step(Work& w) {
 // ground z - the height of the UAV ground surface under it), the UAV moved by
 // Tc and then `field`. The UAV ground is dense, so its local planes do not
 // smooth the terrain the way planes through a sparse city's points do.
-std::vector<GroundDiff> city_ground_differences(const Work& w, const Eigen::Matrix4d& Tc, const SeamField* field,
-                                                const Footprint& fp) {
-  std::vector<Eigen::Vector3d> ug = transformed(w.uav_ground, Tc);
+std::vector<GroundDiff> surface_differences(const Work& w, const std::vector<Eigen::Vector3d>& uav_pts,
+                                            const std::vector<Eigen::Vector3d>& city_pts, const Eigen::Matrix4d& Tc,
+                                            const SeamField* field, const Footprint& fp) {
+  std::vector<Eigen::Vector3d> ug = transformed(uav_pts, Tc);
   if (field)
     for (auto& p : ug) p.z() += field->eval(p.x(), p.y());
   GroundSurface uav_surface(ug, w.cfg.border.neighbours, std::max(1.0, 4.0 * w.cfg.ground_voxel));
   std::vector<Eigen::Vector3d> city;
-  for (const auto& p : w.city_crop_ground)
+  for (const auto& p : city_pts)
     if (fp.contains(p.x(), p.y())) city.push_back(p);
   return ground_differences(city, uav_surface, fp, w.r.cell);
+}
+std::vector<GroundDiff> city_ground_differences(const Work& w, const Eigen::Matrix4d& Tc, const SeamField* field,
+                                                const Footprint& fp) {
+  return surface_differences(w, w.uav_ground, w.city_crop_ground, Tc, field, fp);
 }
 
 // The seam field fitted to the ground differences under the rigid transform Tc:
@@ -438,6 +466,12 @@ SeamField fit_field(Work& w, const Eigen::Matrix4d& Tc) {
   double sign = -1;  // the field value is city minus UAV
   if (cfg.field_observations == "city_points") {
     diffs = city_ground_differences(w, Tc, nullptr, fp);
+    // Bridge decks (field_stable_classes) against the same class of the UAV:
+    // observations over water or cuttings that have no ground.
+    if (!w.uav_stable.empty() && !w.city_crop_stable.empty()) {
+      std::vector<GroundDiff> d = surface_differences(w, w.uav_stable, w.city_crop_stable, Tc, nullptr, fp);
+      diffs.insert(diffs.end(), d.begin(), d.end());
+    }
     sign = 1;
   } else {
     StageRecord tmp;

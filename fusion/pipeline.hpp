@@ -5,7 +5,8 @@
 //   to the UAV footprint + buffer, ICP again -> ground of both inputs -> ICP
 //   of the UAV ground in the border band against the city ground, x/y
 //   translation zeroed, composed -> non-rigid vertical seam field (fitted to
-//   city ground points against the dense UAV ground surface; its planar tilt
+//   city ground points against the dense UAV ground surface, and bridge decks
+//   class against class; a quadratic trend plus a B-spline; its planar tilt
 //   moved into the rigid transform as roll/pitch; a refinement ICP of the city
 //   onto the field-corrected UAV, field refitted) -> quality figures and
 //   verdict (fusion/quality.hpp) -> merge.
@@ -72,6 +73,7 @@ struct FuseConfig {
   std::string refine_direction = "city_to_uav";  // city_to_uav (city points onto the dense UAV surface) | uav_to_city
   bool tilt_to_rigid = true;   // the field's best-fit plane over the footprint becomes roll/pitch of the rigid transform
   std::string field_observations = "city_points";  // city_points (city ground vs UAV ground surface) | uav_cells
+  std::vector<int> field_stable_classes{17};  // city_points: these classes (bridge decks) also observed, class against class
   IcpConfig icp_refine;        // the refinement ICP
   MergeConfig merge;
   QualityConfig quality;       // quality figures and verdict
@@ -115,6 +117,11 @@ struct FuseConfig {
       "ground surface under it: unbiased where the city is sparse) or uav_cells (per cell, the median of UAV ground z "
       "minus a plane through the nearest city ground points, the seam-gap measure)",
       config::one_of({"city_points", "uav_cells"}));
+    v("field_stable_classes", field_stable_classes,
+      "field_observations city_points: ASPRS codes of surfaces as stable as the ground (17 bridge deck) that also give "
+      "field observations, city points of these classes against the UAV surface of the same classes (where both inputs "
+      "are classified): the field is then measured over water under a bridge instead of extrapolated; [] = ground only",
+      config::each(config::in_range<int>(0, 255)));
     v.section("icp_refine", icp_refine, "the refinement ICP of the non-rigid step");
     v.section("merge", merge, "merge: city points inside the UAV footprint removed");
     v.section("quality", quality, "quality figures and the verdict ok / suspect / failed (--strict fails on anything but ok)");

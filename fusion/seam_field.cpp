@@ -1,5 +1,6 @@
 #include "fusion/seam_field.hpp"
 
+#include <Eigen/Dense>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
@@ -122,11 +123,38 @@ Eigen::SparseMatrix<double> bending_energy(int cols, int rows_net, double smooth
   return DtD;
 }
 
+// Weight, relative to a mean supported control point's data weight, that holds
+// a control point no observation reaches at 0.
+constexpr double kUnsupportedHold = 10.0;
+
+// Adds to the data normal matrix N a ridge on the control points that no
+// observation reaches (data weight < 1% of the mean): there the B-spline
+// carries nothing and the field is the trend alone. Without it the thin-plate
+// term continues the residual's slope at the edge of the data linearly across
+// water or large roofs.
+void hold_unsupported(Eigen::SparseMatrix<double>& N) {
+  const int n = int(N.rows());
+  double mean = 0;
+  int m = 0;
+  for (int i = 0; i < n; ++i)
+    if (N.coeff(i, i) > 0) {
+      mean += N.coeff(i, i);
+      ++m;
+    }
+  mean /= std::max(1, m);
+  std::vector<Eigen::Triplet<double>> hold;
+  for (int i = 0; i < n; ++i)
+    if (N.coeff(i, i) < 1e-2 * mean) hold.emplace_back(i, i, kUnsupportedHold * mean);
+  Eigen::SparseMatrix<double> H(n, n);
+  H.setFromTriplets(hold.begin(), hold.end());
+  N += H;
+}
+
 // One weighted least-squares solve (observation weight x robust weight,
 // normalised, plus the bending energy) into the field's coefficients;
 // false when no observation has weight left.
 bool solve_weighted(const std::vector<FieldObservation>& obs, const Stencils& st, const std::vector<double>& robust,
-                    const Eigen::SparseMatrix<double>& DtD, SeamField& field) {
+                    const Eigen::SparseMatrix<double>& DtD, bool pin_unsupported, SeamField& field) {
   const int n = int(DtD.rows());
   double wsum = 0;
   for (size_t k = 0; k < obs.size(); ++k) wsum += obs[k].weight * robust[k];
@@ -144,6 +172,7 @@ bool solve_weighted(const std::vector<FieldObservation>& obs, const Stencils& st
   }
   Eigen::SparseMatrix<double> N(n, n);
   N.setFromTriplets(trip.begin(), trip.end());
+  if (pin_unsupported) hold_unsupported(N);
   N += DtD;
   // A tiny ridge keeps control points that no observation and no bending term pins down at 0.
   double tr = 0;
@@ -195,27 +224,100 @@ FieldFitStats fit_stats(const std::vector<FieldObservation>& obs, const std::vec
   return st;
 }
 
+// The field's low-order trend: a0 + a1 u + a2 v + a3 u^2 + a4 uv + a5 v^2 with
+// u = (x - cx) / L, v = (y - cy) / L (L: half the larger footprint side).
+struct Trend {
+  double cx = 0, cy = 0, L = 1;
+  Eigen::Matrix<double, 6, 1> a = Eigen::Matrix<double, 6, 1>::Zero();
+  Eigen::Matrix<double, 6, 1> row(double x, double y) const {
+    const double u = (x - cx) / L, v = (y - cy) / L;
+    Eigen::Matrix<double, 6, 1> r;
+    r << 1, u, v, u * u, u * v, v * v;
+    return r;
+  }
+  double eval(double x, double y) const { return a.dot(row(x, y)); }
+};
+
+// Ridge on the quadratic coefficients (normalised coordinates, relative to the
+// mean observation weight): a curvature the observations do not constrain
+// (ground only along a road, say) stays 0 and the field extrapolates linearly,
+// as the B-spline alone does; a corner patch of ground already constrains it.
+constexpr double kTrendRidge = 1e-4;
+
+// Robust (Tukey IRLS) least-squares quadratic trend of the observations.
+Trend fit_trend(const std::vector<FieldObservation>& obs, const Eigen::Vector2d& min, const Eigen::Vector2d& max,
+                const SeamFieldConfig& cfg) {
+  Trend t;
+  t.cx = 0.5 * (min.x() + max.x());
+  t.cy = 0.5 * (min.y() + max.y());
+  t.L = std::max(1.0, 0.5 * (max - min).maxCoeff());
+  if (cfg.trend != "quadratic" || obs.size() < 6) return t;
+  std::vector<double> robust(obs.size(), 1.0), resid(obs.size(), 0.0);
+  for (int round = 0; round < cfg.robust_iterations; ++round) {
+    Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+    double wsum = 0;
+    for (size_t k = 0; k < obs.size(); ++k) {
+      const double w = obs[k].weight * robust[k];
+      if (w <= 0) continue;
+      const Eigen::Matrix<double, 6, 1> r = t.row(obs[k].x, obs[k].y);
+      A += w * r * r.transpose();
+      b += w * obs[k].value * r;
+      wsum += w;
+    }
+    if (wsum <= 0) break;
+    A /= wsum;
+    b /= wsum;
+    for (int i = 3; i < 6; ++i) A(i, i) += kTrendRidge;
+    const Eigen::Matrix<double, 6, 1> a = A.ldlt().solve(b);
+    if (!a.allFinite()) break;
+    t.a = a;
+    for (size_t k = 0; k < obs.size(); ++k) resid[k] = obs[k].value - t.eval(obs[k].x, obs[k].y);
+    tukey_weights(resid, cfg.min_outlier_threshold, robust);
+  }
+  return t;
+}
+
+// Adds the trend to the field's control coefficients. A uniform cubic B-spline
+// reproduces quadratics exactly: coefficient j sits at x_j = x0 + (j - 1) s and
+// carries x_j for x, x_j y_k for xy and x_j^2 - s^2 / 3 for x^2.
+void add_trend(const Trend& t, SeamField& f) {
+  const int cols = f.nx_cells() + 3, rows = f.ny_cells() + 3;
+  const double s = f.spacing(), q = s * s / (3.0 * t.L * t.L);
+  for (int k = 0; k < rows; ++k)
+    for (int j = 0; j < cols; ++j) {
+      const double u = (f.x0() + (j - 1) * s - t.cx) / t.L, v = (f.y0() + (k - 1) * s - t.cy) / t.L;
+      f.coefficients()[size_t(k) * size_t(cols) + size_t(j)] +=
+          t.a[0] + t.a[1] * u + t.a[2] * v + t.a[3] * (u * u - q) + t.a[4] * u * v + t.a[5] * (v * v - q);
+    }
+}
+
 }  // namespace
 
-SeamField fit_seam_field(const std::vector<FieldObservation>& obs, const Eigen::Vector2d& min,
+SeamField fit_seam_field(const std::vector<FieldObservation>& obs_in, const Eigen::Vector2d& min,
                          const Eigen::Vector2d& max, const SeamFieldConfig& cfg, FieldFitStats* stats) {
-  if (obs.empty()) throw Error("seam field", "no ground differences to fit the non-rigid field to");
+  if (obs_in.empty()) throw Error("seam field", "no ground differences to fit the non-rigid field to");
   Eigen::Vector2d ext = (max - min).cwiseMax(Eigen::Vector2d(1, 1));
   double s = cfg.spacing > 0 ? cfg.spacing : std::clamp(std::sqrt(ext.x() * ext.y()) / 10.0, 4.0, 50.0);
   int nx = std::max(1, int(std::ceil(ext.x() / s)) + 2);
   int ny = std::max(1, int(std::ceil(ext.y() / s)) + 2);
   SeamField field(min.x() - s, min.y() - s, s, nx, ny);
+  // The trend first; the B-spline then carries what is left.
+  const Trend trend = fit_trend(obs_in, min, max, cfg);
+  std::vector<FieldObservation> obs = obs_in;
+  for (auto& o : obs) o.value -= trend.eval(o.x, o.y);
   const Stencils st = observation_stencils(obs, field, nx, ny);
   const Eigen::SparseMatrix<double> DtD = bending_energy(nx + 3, ny + 3, cfg.smoothness);
   // Iteratively reweighted least squares: solve, residuals, Tukey weights.
   std::vector<double> robust(obs.size(), 1.0), resid(obs.size(), 0.0);
   for (int round = 0; round < cfg.robust_iterations; ++round) {
-    if (!solve_weighted(obs, st, robust, DtD, field)) break;
+    if (!solve_weighted(obs, st, robust, DtD, cfg.trend == "quadratic", field)) break;
     for (size_t k = 0; k < obs.size(); ++k) resid[k] = obs[k].value - field.eval(obs[k].x, obs[k].y);
     if (round + 1 == cfg.robust_iterations) break;
     tukey_weights(resid, cfg.min_outlier_threshold, robust);
   }
-  if (stats) *stats = fit_stats(obs, robust, resid, s, nx + 3, ny + 3);
+  add_trend(trend, field);
+  if (stats) *stats = fit_stats(obs_in, robust, resid, s, nx + 3, ny + 3);
   return field;
 }
 

@@ -2,6 +2,11 @@
 // footprint, a uniform bicubic B-spline surface fitted by regularised least
 // squares (thin-plate energy on the control net) to ground differences
 // (city ground minus UAV ground), robustly (iteratively reweighted, Tukey).
+// With trend: quadratic, a robust quadratic (a dome or a bend) is fitted
+// first and the B-spline only carries what is left, held at 0 on control
+// points that no observation reaches: over water or large roofs the field
+// follows the trend's curvature. The trend lives in the same coefficients
+// (a cubic B-spline reproduces quadratics), so the field's format is unchanged.
 // Corrected z = z + field.eval(x, y). Coordinates are those the field was
 // fitted in (the pipeline hands out a world-coordinate field).
 #pragma once
@@ -20,6 +25,7 @@ struct SeamFieldConfig {
   double border_weight = 4.0; // weight of observations in the border band relative to the interior
   int robust_iterations = 5;  // IRLS rounds (Tukey weights, scale from the MAD)
   double min_outlier_threshold = 0.10;  // metres: residuals below this are never down-weighted
+  std::string trend = "quadratic";     // quadratic | none: low-order trend fitted first, the B-spline on what is left
   template <class V>
   void visit(V& v) {
     v("enabled", enabled, "fit and apply the non-rigid vertical field");
@@ -33,6 +39,12 @@ struct SeamFieldConfig {
       config::in_range<int>(1, 50));
     v("min_outlier_threshold", min_outlier_threshold, "metres; residuals below this are never treated as outliers",
       config::positive<double>());
+    v("trend", trend,
+      "low-order trend fitted (robustly) before the B-spline, which then carries only what is left and is held at 0 "
+      "where no observation reaches: quadratic (a dome or a bend, as lens or boresight errors give; where there is no "
+      "ground, e.g. water under a bridge, the field follows its curvature instead of extrapolating linearly) or none "
+      "(the B-spline alone)",
+      config::one_of({"quadratic", "none"}));
   }
 };
 

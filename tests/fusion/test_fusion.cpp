@@ -294,6 +294,31 @@ TEST(SeamField, ClosesABowl) {
   EXPECT_THROW(fit_seam_field({}, Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 1), cfg), Error);
 }
 
+TEST(SeamField, QuadraticTrendCarriesTheBowlWhereThereIsNoGround) {
+  // Ground only in one corner third of the footprint (the rest: water under a
+  // bridge): the B-spline alone extrapolates the bowl linearly and ends tens of
+  // centimetres off in the far corner; with the quadratic trend it follows the bowl.
+  std::vector<FieldObservation> obs;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0, 0.01);
+  for (double x = -36; x <= 36; x += 2)
+    for (double y = -36; y <= 36; y += 2)
+      if (x + y < -20) obs.push_back({x, y, -bowl(x, y, 1.0, 50.0) + n(rng), 1.0});
+  auto worst = [&](const SeamField& f) {
+    double w = 0;
+    for (double x = -36; x <= 36; x += 1.5)
+      for (double y = -36; y <= 36; y += 1.5) w = std::max(w, std::abs(f.eval(x, y) + bowl(x, y, 1.0, 50.0)));
+    return w;
+  };
+  SeamFieldConfig cfg;
+  ASSERT_EQ(cfg.trend, "quadratic");
+  const double with_trend = worst(fit_seam_field(obs, Eigen::Vector2d(-36, -36), Eigen::Vector2d(36, 36), cfg));
+  cfg.trend = "none";
+  const double spline_only = worst(fit_seam_field(obs, Eigen::Vector2d(-36, -36), Eigen::Vector2d(36, 36), cfg));
+  EXPECT_LT(with_trend, 0.05);
+  EXPECT_GT(spline_only, 0.2);
+}
+
 TEST(Pipeline, RecoversRigidOffsetAndClosesTheSeam) {
   const Eigen::Matrix4d D = rigid(2.0, Eigen::Vector3d(3.0, -2.0, 0.8));
   Pair p = make_pair(D, 0.8);
@@ -340,6 +365,37 @@ TEST(Pipeline, FieldTiltBecomesRigidRollAndPitch) {
   EXPECT_LT(Eigen::AngleAxisd(E).angle() * 180 / M_PI, 0.05);
   EXPECT_LT(rmse_vs_truth(p, corrected_uav(p.uav, r)), 0.05);
   EXPECT_EQ(r.quality.verdict, "ok");
+}
+
+TEST(Pipeline, BridgeDeckCarriesTheFieldOverWaterWithoutGround) {
+  // Two thirds of the footprint (x > -10) has no ground in either input (water,
+  // class 9), crossed by a bridge deck (class 17, |y| < 4). The bowl there is
+  // only measurable on the deck; from the ground alone the field extrapolates.
+  Pair p = make_pair(rigid(2.0, Eigen::Vector3d(2.0, 1.0, 0.5)), 1.0);
+  auto relabel = [](const Eigen::Vector3d& q, uint8_t& c) {
+    if (c == 2 && q.x() > -10) c = std::abs(q.y()) < 4 ? 17 : 9;
+  };
+  for (size_t i = 0; i < p.truth.size(); ++i) relabel(p.truth[i], p.uav.classification[i]);
+  for (size_t i = 0; i < p.city.size(); ++i) relabel(p.city.xyz[i].cast<double>(), p.city.classification[i]);
+  auto water_rmse = [&](const FuseConfig& cfg) {
+    const PointCloud uc = corrected_uav(p.uav, fuse(p.uav, p.city, cfg));
+    double s = 0;
+    size_t n = 0;
+    for (size_t i = 0; i < p.truth.size(); ++i)
+      if (p.uav.classification[i] == 9) {
+        s += (uc.world(i) - (kWorld + p.truth[i])).squaredNorm();
+        ++n;
+      }
+    return std::sqrt(s / double(std::max<size_t>(1, n)));
+  };
+  FuseConfig cfg = fast_config();
+  ASSERT_EQ(cfg.field_stable_classes, std::vector<int>{17});
+  const double with_deck = water_rmse(cfg);
+  cfg.field_stable_classes.clear();
+  cfg.field.trend = "none";  // ground only, B-spline alone: the code before
+  const double ground_only = water_rmse(cfg);
+  EXPECT_LT(with_deck, 0.05);
+  EXPECT_GT(ground_only, 2.0 * with_deck);
 }
 
 TEST(Pipeline, GroundStepHasNoXyTranslation) {
