@@ -190,6 +190,8 @@ fuse:
   tilt_to_rigid: true
   # what the non-rigid field is fitted to: city_points (per cell, the median of city ground point z minus the UAV ground surface under it: unbiased where the city is sparse) or uav_cells (per cell, the median of UAV ground z minus a plane through the nearest city ground points, the seam-gap measure)
   field_observations: "city_points"
+  # when the global search is ambiguous (global_ambiguity above quality.ambiguity_ok), the ICP stages are also run from the georeferenced pose and that result is kept if it fits the city better (overlap ratio and median residual); the verdict keeps the ambiguity either way (never ok)
+  ambiguous_retry: true
   # field_observations city_points: ASPRS codes of surfaces as stable as the ground (17 bridge deck) that also give field observations, city points of these classes against the UAV surface of the same classes (where both inputs are classified): the field is then measured over water under a bridge instead of extrapolated; [] = ground only
   field_stable_classes: [17]
   # the refinement ICP of the non-rigid step

@@ -643,10 +643,10 @@ void finish(Work& w) {
 }
 }  // namespace
 
-FusionResult fuse(const PointCloud& uav, const PointCloud& city, const FuseConfig& cfg, const std::string& uav_name,
-                  const std::string& city_name) {
-  if (uav.empty()) throw Error(uav_name, "the UAV cloud has no points");
-  if (city.empty()) throw Error(city_name, "the city cloud has no points");
+namespace {
+// One registration, georeference to verdict.
+FusionResult register_pair(const PointCloud& uav, const PointCloud& city, const FuseConfig& cfg,
+                           const std::string& uav_name, const std::string& city_name) {
   FusionResult r;
   auto t_all = Clock::now();
   Work w(cfg, uav_name, city_name, r);
@@ -660,6 +660,54 @@ FusionResult fuse(const PointCloud& uav, const PointCloud& city, const FuseConfi
   nonrigid_step(w);
   finish(w);
   log::info("fusion registration done in " + std::to_string(since(t_all)) + " s");
+  return r;
+}
+
+// When the global search had no distinct peak (global_ambiguity above
+// quality.ambiguity_ok) its pose is a guess among look-alikes: the ICP stages
+// are also run from the georeferenced pose, and that result is kept when it
+// fits the city better on both the overlap ratio and the median residual. The
+// search's ambiguity stays a figure of the verdict either way, so such a
+// fusion is never `ok`.
+void retry_from_georeference(const PointCloud& uav, const PointCloud& city, const FuseConfig& cfg,
+                             const std::string& uav_name, const std::string& city_name, FusionResult& r) {
+  FuseConfig c = cfg;
+  c.global.enabled = false;
+  FusionResult g;
+  try {
+    g = register_pair(uav, city, c, uav_name, city_name);
+  } catch (const Error& e) {
+    log::info(std::string("from the georeferenced pose: ") + e.what() + "; the global search's pose is kept");
+    return;
+  }
+  const Quality &a = r.quality, &b = g.quality;
+  const bool better = b.overlap_ratio >= a.overlap_ratio && b.residual_median < a.residual_median;
+  std::ostringstream o;
+  o.setf(std::ios::fixed);
+  o.precision(3);
+  o << "global search ambiguous (" << r.global.ambiguity << "): from the georeferenced pose, overlap " << b.overlap_ratio
+    << " and residual " << b.residual_median << " m against " << a.overlap_ratio << " and " << a.residual_median
+    << " m from the search's pose; kept: " << (better ? "the georeferenced start" : "the search's pose");
+  if (better) {
+    g.has_global = true;
+    g.global = r.global;
+    g.start = "georeference (global search ambiguous)";
+    g.quality.has_ambiguity = true;
+    g.quality.ambiguity = r.global.ambiguity;
+    judge(g.quality, cfg.quality);
+    r = std::move(g);
+  }
+  log::warn(uav_name + ": " + o.str() + "; fusion verdict " + r.quality.verdict);
+}
+}  // namespace
+
+FusionResult fuse(const PointCloud& uav, const PointCloud& city, const FuseConfig& cfg, const std::string& uav_name,
+                  const std::string& city_name) {
+  if (uav.empty()) throw Error(uav_name, "the UAV cloud has no points");
+  if (city.empty()) throw Error(city_name, "the city cloud has no points");
+  FusionResult r = register_pair(uav, city, cfg, uav_name, city_name);
+  if (cfg.ambiguous_retry && r.has_global && r.global.ambiguity > cfg.quality.ambiguity_ok)
+    retry_from_georeference(uav, city, cfg, uav_name, city_name, r);
   return r;
 }
 

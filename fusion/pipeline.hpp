@@ -74,6 +74,7 @@ struct FuseConfig {
   bool tilt_to_rigid = true;   // the field's best-fit plane over the footprint becomes roll/pitch of the rigid transform
   std::string field_observations = "city_points";  // city_points (city ground vs UAV ground surface) | uav_cells
   std::vector<int> field_stable_classes{17};  // city_points: these classes (bridge decks) also observed, class against class
+  bool ambiguous_retry = true;  // global search ambiguous: the ICP stages also from the georeferenced pose, the better fit kept
   IcpConfig icp_refine;        // the refinement ICP
   MergeConfig merge;
   QualityConfig quality;       // quality figures and verdict
@@ -117,6 +118,10 @@ struct FuseConfig {
       "ground surface under it: unbiased where the city is sparse) or uav_cells (per cell, the median of UAV ground z "
       "minus a plane through the nearest city ground points, the seam-gap measure)",
       config::one_of({"city_points", "uav_cells"}));
+    v("ambiguous_retry", ambiguous_retry,
+      "when the global search is ambiguous (global_ambiguity above quality.ambiguity_ok), the ICP stages are also run "
+      "from the georeferenced pose and that result is kept if it fits the city better (overlap ratio and median "
+      "residual); the verdict keeps the ambiguity either way (never ok)");
     v("field_stable_classes", field_stable_classes,
       "field_observations city_points: ASPRS codes of surfaces as stable as the ground (17 bridge deck) that also give "
       "field observations, city points of these classes against the UAV surface of the same classes (where both inputs "
@@ -167,6 +172,7 @@ struct FusionResult {
   size_t uav_ground_points = 0, city_ground_points = 0;
   bool has_global = false;
   GlobalResult global;                       // the global search (local frame)
+  std::string start = "global search";       // where the ICP stages started: global search | georeference (...)
   Quality quality;                           // figures and verdict of the final result
 
   // A point already in the target CRS (world): rigid transform, then the vertical field.

@@ -41,7 +41,7 @@ Json global_json(const FusionResult& r) {
   return Json{{"ran", true},           {"yaw_deg", g.yaw_deg},   {"shift", {g.dx, g.dy, g.dz}},
               {"score_m2", g.score},   {"identity_score_m2", g.identity_score},
               {"ambiguity", g.ambiguity}, {"cell", g.cell},     {"uav_cells", g.uav_cells},
-              {"poses", g.poses}};
+              {"poses", g.poses},      {"icp_start", r.start}};
 }
 
 Json quality_json(const Quality& q) {

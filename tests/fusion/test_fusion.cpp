@@ -677,6 +677,42 @@ TEST(RealData, MontpellierBowlAndOffsetAreRecovered) {
   EXPECT_EQ(r.quality.verdict, "ok");
 }
 
+TEST(RealData, TorontoAmbiguousSearchIsNeverOk) {
+  TERRASEG_REQUIRE_REAL_DATA();
+  // The Toronto control of fusion_bench.sh: a 250 x 250 m crop of the 2023
+  // capture, undistorted, against the 2015 capture of the same flat park. The
+  // global search has no distinct peak there and picks a pose ~30 m off.
+  PointCloud y2023 = read_cloud(test::real_file("toronto/ttp_2023.las"));
+  PointCloud city = read_cloud(test::real_file("toronto/ttp_2015.las"));
+  std::vector<size_t> idx;
+  for (size_t i = 0; i < y2023.size(); ++i) {
+    const Eigen::Vector3d w = y2023.world(i);
+    if (std::abs(w.x() - 634250) <= 125 && std::abs(w.y() - 4831665) <= 125) idx.push_back(i);
+  }
+  PointCloud uav = y2023.subset(idx);
+  auto xy_error = [&](const FusionResult& r) {
+    const PointCloud uc = corrected_uav(uav, r);
+    double s = 0;
+    for (size_t i = 0; i < uc.size(); ++i) s += (uc.world(i) - uav.world(i)).head<2>().squaredNorm();
+    return std::sqrt(s / double(uc.size()));
+  };
+  FuseConfig cfg;
+  cfg.ambiguous_retry = false;  // the search's pose alone: wrong, and told
+  FusionResult searched = fuse(uav, city, cfg);
+  ASSERT_TRUE(searched.has_global);
+  EXPECT_GT(searched.global.ambiguity, cfg.quality.ambiguity_ok);
+  EXPECT_GT(xy_error(searched), 10.0);
+  EXPECT_NE(searched.quality.verdict, "ok");
+  cfg.ambiguous_retry = true;  // default: the georeferenced start fits better and is kept, still not ok
+  FusionResult kept = fuse(uav, city, cfg);
+  EXPECT_EQ(kept.start, "georeference (global search ambiguous)");
+  EXPECT_LT(xy_error(kept), 2.0);  // the two epochs themselves disagree by about a metre
+  EXPECT_NE(kept.quality.verdict, "ok");
+  bool ambiguity_reason = false;
+  for (const auto& why : kept.quality.reasons) ambiguity_reason |= why.find("global_ambiguity") != std::string::npos;
+  EXPECT_TRUE(ambiguity_reason);
+}
+
 TEST(Pipeline, ReprojectsUavFromAnotherCrs) {
   // City in Lambert-93; the same UAV capture delivered in UTM 31N: PROJ brings it back.
   Pair p = make_pair(rigid(0.5, Eigen::Vector3d(0.5, -0.3, 0.2)), 0.3);
