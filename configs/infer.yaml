@@ -43,23 +43,27 @@ post:
   # step 0: classical ground filter combined with model G on sparse tiles
   ground_hybrid:
     # on sparse tiles, combine model G's ground with the classical PMF ground filter
-    enabled: false
+    enabled: true
     # pts/m^2 (all points per m^2 of occupied 5 m cells of the tile): only tiles below this use the filter
-    max_density: 5
+    max_density: 3
+    # pts/m^2 (same measure, over the whole file when the filter runs on the whole cloud, else the tile's): sparser inputs are left to model G too (too few points per filter cell to see the terrain)
+    min_density: 0.7
     # points G calls ground with P(ground) >= this stay ground whatever the filter says
     p_keep: 0.95
     # points the filter calls ground stay non-ground when P(ground) < this
-    p_reject: 0
+    p_reject: 0.2
+    # agreement gate: p_reject applies only on tiles where model G calls non-ground at most this fraction of the points the filter calls ground (1 = on every tile)
+    veto_max_rejected: 0.3
     # largest PMF raster (cells of pmf.cell_size) built over the whole cloud (8 bytes per cell); larger sparse files run the filter per tile
     whole_cloud_max_cells: 25000000
     # the progressive morphological filter (metres)
     pmf:
       # raster cell in metres
-      cell_size: 1
+      cell_size: 0.5
       # largest opening window in metres
       max_window_size: 20
       # terrain slope (height per metre) used to grow the height threshold
-      slope: 0.5
+      slope: 0.3
       # height threshold of the first window (metres)
       initial_distance: 0.5
       # largest height threshold (metres)

@@ -1,10 +1,17 @@
 #!/usr/bin/env bash
-# Step 0 of the post-processing (post.ground_hybrid: the project's PMF decides the ground on tiles
-# below 5 pts/m^2, model G keeps its confident ground) against the default output, on:
-#   isprs/samp11, samp12 (ISPRS total ground error, terraseg-eval --ground-errors, beside the
-#   project's own PMF: 11.11% / 4.04%, RESULTS.md ## Rule-based annotation), with p_reject 0 / 0.02 / 0.05;
-#   and ground / building / tree / weighted F1 on sparse/ (0.3 pts/m^2), toronto/ttp_2015,
-#   regions/pyrenees and the held-out montpellier tile 77055_627760 (denser than the gate: unchanged).
+# Step 0 of the post-processing (post.ground_hybrid, on by default: the PMF decides the ground on tiles in
+# the density band [min_density file, max_density tile), model G keeps its confident ground and, on tiles
+# where it agrees with the filter (the gate, veto_max_rejected), vetoes the filter's ground it is sure of).
+# One command, one run, all against the same build and checkpoint:
+#   1. ISPRS total ground error (terraseg-eval --ground-errors) of the default terraseg-infer output beside
+#      the project's own PMF (terraseg-annotate, ground.filter.method=pmf, configs/annotate.yaml), model G
+#      alone (post.ground_hybrid.enabled=false) and the hybrid without the gate (veto on every tile /
+#      no veto), with the acceptance check of issue 13 (<= 11% / <= 4%, and <= the PMF);
+#   2. ground / building / tree / weighted F1 (terraseg-eval, classes with >= 2,000 truth points) of the
+#      default against model G alone on data the default never saw (montpellier/77055_627760, the east
+#      half of sparse/: terraseg-crop --half east) and on region files it was trained on, with the file's
+#      density (the summary's "file ... pts/m^2 of occupied 5 m cells": files below min_density are left
+#      to G) and whether the output is byte-identical; where it is not, the two ungated variants too.
 #   bash experiments/ground_hybrid.sh > experiments/logs/ground_hybrid.txt
 # Env: BIN (build/bin), CKPT (models/default), REAL (../shared/data/real), OUT (experiments/out/ground_hybrid)
 set -euo pipefail
@@ -14,41 +21,84 @@ CKPT=${CKPT:-models/default}
 REAL=${REAL:-../shared/data/real}
 OUT=${OUT:-experiments/out/ground_hybrid}
 mkdir -p "$OUT"
-echo "# $(date -u +%FT%TZ) checkpoint $CKPT, git $(git rev-parse --short HEAD)"
+echo "# $(date -u +%FT%TZ) checkpoint $CKPT, git $(git rev-parse --short HEAD)$(git diff --quiet HEAD -- infer || echo ' + uncommitted infer/'), load: $(uptime | sed 's/.*load average: //')"
+H=post.ground_hybrid
+declare -A VAR=(
+  [default]=""
+  [g_only]="--set $H.enabled=false"
+  [veto_all]="--set $H.veto_max_rejected=1"
+  [no_veto]="--set $H.p_reject=0"
+)
+infer() {  # infer IN OUT VARIANT -> prints the summary's ground hybrid line
+  # shellcheck disable=SC2086
+  "$BIN/terraseg-infer" --summary -c "$CKPT" -i "$1" -o "$2" ${VAR[$3]} 2>&1 | grep -o 'ground hybrid changed [^,]*' | head -1 || true
+}
+ground_errors() {  # truth pred -> "total [type I, type II]"
+  "$BIN/terraseg-eval" -q --truth "$1" --pred "$2" --ground-errors | tail -1 |
+    awk -F'|' '{gsub(/ /,""); printf "%s [%s, %s]", $6, $4, $5}'
+}
+
 echo "## ISPRS total ground error (%) [type I, type II]"
-echo "| sample | default (hybrid off) | hybrid p_reject 0 (its default) | hybrid p_reject 0.02 | hybrid p_reject 0.05 |"
-echo "|---|---|---|---|---|"
+echo "| sample | default terraseg-infer | project PMF (terraseg-annotate) | model G only (hybrid off) | hybrid, veto on every tile | hybrid, no veto | default <= PMF | acceptance |"
+echo "|---|---|---|---|---|---|---|---|"
 for s in samp11 samp12; do
-  row="| $s"
-  for v in off 0 0.02 0.05; do
-    opt=()
-    [[ $v != off ]] && opt=(--set post.ground_hybrid.enabled=true --set "post.ground_hybrid.p_reject=$v")
-    "$BIN/terraseg-infer" -q -c "$CKPT" -i "$REAL/isprs/$s.las" -o "$OUT/$s.$v.las" "${opt[@]}"
-    e=$("$BIN/terraseg-eval" -q --truth "$REAL/isprs/$s.las" --pred "$OUT/$s.$v.las" --ground-errors | tail -1)
-    row+=" | $(echo "$e" | awk -F'|' '{gsub(/ /,""); printf "%s [%s, %s]", $6, $4, $5}')"
+  in="$REAL/isprs/$s.las"
+  "$BIN/terraseg-annotate" --quiet --input "$in" --output "$OUT/$s.pmf.las" --set ground.filter.method=pmf
+  pmf=$(ground_errors "$in" "$OUT/$s.pmf.las")
+  row=()
+  for v in default g_only veto_all no_veto; do
+    infer "$in" "$OUT/$s.$v.las" "$v" > /dev/null
+    row+=("$(ground_errors "$in" "$OUT/$s.$v.las")")
   done
-  echo "$row |"
+  bar=$([[ $s == samp11 ]] && echo 11 || echo 4)
+  d=${row[0]%% *} p=${pmf%% *}
+  le=$(awk -v a="$d" -v b="$p" 'BEGIN{print (a <= b) ? "yes" : "no"}')
+  ok=$(awk -v a="$d" -v b="$bar" 'BEGIN{print (a <= b) ? "yes (<= " b "%)" : "no (> " b "%)"}')
+  echo "| $s | ${row[0]} | $pmf | ${row[1]} | ${row[2]} | ${row[3]} | $le | $ok |"
 done
 echo
-echo "## F1 (terraseg-eval), default vs hybrid on (p_reject 0)"
-echo "| file | variant | ground F1 | building F1 | tree F1 | weighted F1 | output identical |"
-echo "|---|---|---|---|---|---|---|"
-for f in sparse/semis_2021_0382_6565 toronto/ttp_2015 regions/pyrenees_698000_6259242 montpellier/77055_627760; do
-  n=$(basename "$f")
-  for v in off on; do
-    opt=()
-    [[ $v == on ]] && opt=(--set post.ground_hybrid.enabled=true)
-    "$BIN/terraseg-infer" -q -c "$CKPT" -i "$REAL/$f.las" -o "$OUT/$n.$v.las" "${opt[@]}"
-    "$BIN/terraseg-eval" -q --truth "$REAL/$f.las" --pred "$OUT/$n.$v.las" --json "$OUT/$n.$v.json" > /dev/null
-    same=""
-    [[ $v == on ]] && { cmp -s "$OUT/$n.off.las" "$OUT/$n.on.las" && same=yes || same=no; }
-    python3 - "$OUT/$n.$v.json" "$n" "$v" "$same" <<'PY'
+
+echo "## F1 (terraseg-eval), default vs model G only"
+echo "| file | seen in training | file density (pts/m^2, occupied 5 m cells) | variant | ground F1 | building F1 | tree F1 | weighted F1 | identical to G only |"
+echo "|---|---|---|---|---|---|---|---|---|"
+"$BIN/terraseg-crop" -q --input "$REAL/sparse/semis_2021_0382_6565.las" --output "$OUT/sparse_east.las" --half east
+FILES=(
+  "$REAL/montpellier/77055_627760.las:no (validation tile)"
+  "$OUT/sparse_east.las:no (test half)"
+  "$REAL/toronto/ttp_2015.las:yes"
+  "$REAL/regions/savoie_semis_2022_0906_6665.las:yes"
+  "$REAL/regions/pyrenees_698000_6259242.las:yes"
+  "$REAL/regions/mississippi_mvk_thin_usft.las:no (no training tile)"
+  "$REAL/regions/warsaw_small.las:yes"
+  "$REAL/rgb/sample_c.las:yes"
+  "$REAL/rgb/autzen_trim.las:no (ground-only labels)"
+)
+score() {  # truth pred name variant density same
+  "$BIN/terraseg-eval" -q --truth "$1" --pred "$2" --json "$2.json" > /dev/null
+  python3 - "$2.json" "$3" "$4" "$5" "$6" "$7" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))
 c = d["classes"]
 f = lambda k: f'{c[k]["f1-score"]:.3f}' if k in c and c[k]["# points"] >= 2000 else "—"
-print(f'| {sys.argv[2]} | {sys.argv[3]} | {f("ground")} | {f("building")} | {f("tree")} | {d["weighted avg"]["f1-score"]:.3f} | {sys.argv[4]} |')
+print(f'| {sys.argv[2]} | {sys.argv[3]} | {sys.argv[4]} | {sys.argv[5]} | {f("ground")} | {f("building")} | {f("tree")} | {d["weighted avg"]["f1-score"]:.3f} | {sys.argv[6]} |')
 PY
-  done
+}
+for e in "${FILES[@]}"; do
+  in=${e%%:*} seen=${e#*:}
+  n=$(basename "$in" .las)
+  line=$(infer "$in" "$OUT/$n.default.las" default)
+  dens=$(echo "$line" | sed -n 's/.*(file \([0-9.]*\) pts.*/\1/p')
+  dens=${dens:+$(printf '%.2f' "$dens")}
+  infer "$in" "$OUT/$n.g_only.las" g_only > /dev/null
+  score "$in" "$OUT/$n.g_only.las" "$n" "$seen" "${dens:-not measured}" "model G only" ""
+  same=no
+  cmp -s "$OUT/$n.g_only.las" "$OUT/$n.default.las" && same=yes
+  score "$in" "$OUT/$n.default.las" "$n" "$seen" "${dens:-not measured}" "default" "$same"
+  if [[ $same == no ]]; then
+    for v in veto_all no_veto; do
+      infer "$in" "$OUT/$n.$v.las" "$v" > /dev/null
+      score "$in" "$OUT/$n.$v.las" "$n" "$seen" "${dens:-not measured}" "hybrid, ${v/_/ }" ""
+    done
+  fi
 done
-rm -f "$OUT"/*.las
+rm -f "$OUT"/*.las "$OUT"/*.json

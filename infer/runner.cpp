@@ -74,7 +74,9 @@ std::string InferReport::summary() const {
     << ", clean " << post.seconds_clean << ")\n";
   s << "voxel size x" << density.scale << " (" << density.bbox_density << " pts/m^2 of the bounding box"
     << (density.measured ? ", " + std::to_string(density.density) + " of occupied cells" : std::string()) << ")\n";
-  s << "post: ground hybrid changed " << post.ground_hybrid << ", ground->non-ground small " << post.ground_small << " floating " << post.ground_floating
+  s << "post: ground hybrid changed " << post.ground_hybrid
+    << (hybrid_density >= 0 ? " (file " + std::to_string(hybrid_density) + " pts/m^2 of occupied 5 m cells)" : std::string())
+    << ", ground->non-ground small " << post.ground_small << " floating " << post.ground_floating
     << ", refine ->building " << post.refine_to_building << " ->tree " << post.refine_to_tree << " (tiles "
     << post.refine_tiles << ", too sparse " << post.refine_skipped_sparse << ")"
     << ", crf changed " << post.crf_changed << ", building clean "
@@ -181,9 +183,13 @@ RunPlan plan_run(const std::string& input, PointReader& reader, const Hierarchy&
     rep.density = adapt_voxel_size(reader, hdr, bmin, bmax, plan.mxy, cfg.density, size_t(cfg.chunk_points));
     plan.voxel_scale = rep.density.scale;
     plan.vcfg.voxel_size *= plan.voxel_scale;
-    if (wants_whole_cloud_pmf(plan.post.ground_hybrid, hdr.point_count, bmin, bmax, plan.mxy))
-      plan.whole_ground = std::make_shared<const PmfRaster>(stream_pmf_raster(
-          reader, bmin, bmax, plan.mxy, plan.mz, plan.post.ground_hybrid.pmf, size_t(cfg.chunk_points)));
+    GroundHybridConfig& hybrid = plan.post.ground_hybrid;
+    if (wants_whole_cloud_pmf(hybrid, hdr.point_count, bmin, bmax, plan.mxy)) {
+      WholeCloudPmf w = stream_pmf_raster(reader, bmin, bmax, plan.mxy, plan.mz, hybrid, size_t(cfg.chunk_points));
+      rep.hybrid_density = w.density;
+      hybrid.enabled = w.density >= hybrid.min_density;  // too sparse: every tile is left to model G
+      if (hybrid.enabled) plan.whole_ground = std::make_shared<const PmfRaster>(std::move(w.raster));
+    }
   }
   if (scope) {
     plan.tiling = make_tiling(plan.vcfg, scope->min_m.head<2>(), scope->max_m.head<2>());

@@ -5,9 +5,11 @@
 #include <random>
 
 #include "data/core/classes.hpp"
+#include "data/io/io.hpp"
 #include "infer/density_adapt.hpp"
 #include "infer/ground_hybrid.hpp"
 #include "infer/postprocess.hpp"
+#include "test_support.hpp"
 
 using namespace terraseg;
 
@@ -39,21 +41,26 @@ PointLabels all_non_ground(size_t n) {
   return pl;
 }
 
-// The step is off by default (infer.yaml); these tests switch it on.
+// The step as these tests were written for: on, p_keep 0.95, no veto.
 GroundHybridConfig enabled_config() {
   GroundHybridConfig cfg;
   cfg.enabled = true;
+  cfg.p_keep = 0.95;
+  cfg.p_reject = 0.0;
   return cfg;
 }
 
 }  // namespace
 
-TEST(GroundHybrid, OffByDefault) {
+TEST(GroundHybrid, OnByDefaultAndOffWhenDisabled) {
   std::vector<uint8_t> truth;
   PointCloud c = scene(1.0, truth);
   PointLabels pl = all_non_ground(c.size());
-  EXPECT_FALSE(ground_hybrid(c, pl, GroundHybridConfig(), nullptr, nullptr));
+  GroundHybridConfig off;
+  off.enabled = false;
+  EXPECT_FALSE(ground_hybrid(c, pl, off, nullptr, nullptr));
   for (uint8_t l : pl.label) EXPECT_EQ(l, kBuilding);
+  EXPECT_TRUE(ground_hybrid(c, pl, GroundHybridConfig(), nullptr, nullptr));
 }
 
 TEST(GroundHybrid, SparseTileTakesTheFilterGround) {
@@ -73,7 +80,7 @@ TEST(GroundHybrid, SparseTileTakesTheFilterGround) {
 
 TEST(GroundHybrid, DenseTileIsLeftAlone) {
   std::vector<uint8_t> truth;
-  PointCloud c = scene(6.0, truth);  // above max_density 5
+  PointCloud c = scene(6.0, truth);  // above max_density
   PointLabels pl = all_non_ground(c.size());
   uint64_t changed = 1;
   EXPECT_FALSE(ground_hybrid(c, pl, enabled_config(), nullptr, &changed));
@@ -95,10 +102,42 @@ TEST(GroundHybrid, ConfidentModelGroundAndVetoes) {
   while (!truth[gnd]) ++gnd;
   pl.p_ground[gnd] = 0.01f;
   GroundHybridConfig cfg = enabled_config();
+  cfg.p_keep = 0.95;
   cfg.p_reject = 0.02;
+  cfg.veto_max_rejected = 1.0;  // the veto on every tile (G rejects all of this tile's filter ground)
   ASSERT_TRUE(ground_hybrid(c, pl, cfg, nullptr, nullptr));
   EXPECT_EQ(pl.label[roof], kGround);
   EXPECT_EQ(pl.label[gnd], kBuilding);
+}
+
+TEST(GroundHybrid, VetoOnlyWhereTheModelAgreesWithTheFilter) {
+  std::vector<uint8_t> truth;
+  PointCloud c = scene(1.0, truth);
+  GroundHybridConfig cfg = enabled_config();
+  cfg.p_reject = 0.02;
+  cfg.veto_max_rejected = 0.3;
+  size_t gnd = 0;
+  while (!truth[gnd]) ++gnd;
+  // G fails here (all non-ground): its confident non-ground does not veto the filter's ground.
+  PointLabels fail = all_non_ground(c.size());
+  fail.p_ground[gnd] = 0.01f;
+  std::vector<uint8_t> pmf = pmf_ground(c.xyz, cfg.pmf);
+  EXPECT_NEAR(rejected_fraction(fail, pmf), 1.0, 1e-9);
+  ASSERT_TRUE(ground_hybrid(c, fail, cfg, nullptr, nullptr));
+  EXPECT_EQ(fail.label[gnd], kGround);
+  // G agrees with the truth except at that point: the veto applies there.
+  PointLabels agree = all_non_ground(c.size());
+  for (size_t i = 0; i < c.size(); ++i)
+    if (truth[i]) {
+      agree.label[i] = kGround;
+      agree.p_ground[i] = 0.8f;
+    }
+  agree.label[gnd] = kBuilding;
+  agree.p_ground[gnd] = 0.01f;
+  ASSERT_TRUE(pmf[gnd]);
+  EXPECT_LT(rejected_fraction(agree, pmf), 0.3);
+  ASSERT_TRUE(ground_hybrid(c, agree, cfg, nullptr, nullptr));
+  EXPECT_EQ(agree.label[gnd], kBuilding);
 }
 
 TEST(GroundHybrid, WholeCloudRasterMatchesTheFilter) {
@@ -126,6 +165,53 @@ TEST(GroundHybrid, WholeCloudRasterMatchesTheFilter) {
   ASSERT_TRUE(ground_hybrid(c, pl, cfg, &r, nullptr));
   for (size_t i = 0; i < c.size(); ++i)
     EXPECT_EQ(pl.label[i] == kGround, bool(r.ground(c.world(i).x(), c.world(i).y(), c.world(i).z())));
+}
+
+TEST(GroundHybrid, TooSparseTileIsLeftToTheModel) {
+  std::vector<uint8_t> truth;
+  PointCloud c = scene(0.5, truth);  // below min_density 0.7
+  GroundHybridConfig cfg = enabled_config();
+  ASSERT_GT(cfg.min_density, 0.5);
+  PointLabels pl = all_non_ground(c.size());
+  uint64_t changed = 1;
+  EXPECT_FALSE(ground_hybrid(c, pl, cfg, nullptr, &changed));
+  EXPECT_EQ(changed, 0u);
+  for (auto l : pl.label) EXPECT_EQ(l, kBuilding);
+  cfg.min_density = 0.4;
+  EXPECT_TRUE(ground_hybrid(c, pl, cfg, nullptr, &changed));
+  EXPECT_GT(changed, c.size() / 2);
+  // With the whole cloud's raster the file's density was checked by the runner: the tile's is not.
+  cfg.min_density = 0.7;
+  PmfRaster r(0, 0, cfg.pmf.cell_size, 60, 60);
+  for (const auto& p : c.xyz) r.add(p.x(), p.y(), p.z());
+  r.to_thresholds(cfg.pmf);
+  PointLabels pw = all_non_ground(c.size());
+  EXPECT_TRUE(ground_hybrid(c, pw, cfg, &r, nullptr));
+}
+
+TEST(GroundHybrid, StreamedRasterMeasuresTheFileDensity) {
+  std::vector<uint8_t> truth;
+  PointCloud c = scene(1.0, truth);
+  for (int i = 0; i < 400; ++i) c.xyz.emplace_back(200.f + 0.01f * i, 5.f, 0.f);  // one far 5 m cell, 400 points
+  test::TempDir dir;
+  write_cloud(c, dir.file("in.las"));
+  auto reader = open_reader(dir.file("in.las"));
+  const CloudHeader& h = reader->header();
+  const GroundHybridConfig cfg;
+  const WholeCloudPmf w = stream_pmf_raster(*reader, h.min, h.max, 1.0, 1.0, cfg, 1000);
+  // 3,600 + 400 points over the 144 cells of the scene and the far one.
+  EXPECT_NEAR(w.density, occupied_cell_density(c, 5.0), 0.01);  // LAS rounding may move a border point
+  EXPECT_NEAR(w.density, 4000.0 / (145 * 25.0), 0.02);
+  // The reader was rewound, and the raster is the filter's decision on the same points.
+  PointCloud back;
+  ASSERT_EQ(reader->read(back, c.size() + 1), c.size());
+  const std::vector<uint8_t> direct = pmf_ground(c.xyz, cfg.pmf);
+  size_t same = 0;
+  for (size_t i = 0; i < back.size(); ++i) {
+    const Eigen::Vector3d p = back.world(i);
+    same += uint8_t(w.raster.ground(p.x(), p.y(), p.z())) == direct[i];
+  }
+  EXPECT_GE(double(same) / c.size(), 0.999);
 }
 
 TEST(GroundHybrid, OccupiedCellDensity) {
