@@ -11,7 +11,9 @@
 #      default against model G alone on data the default never saw (montpellier/77055_627760, the east
 #      half of sparse/: terraseg-crop --half east) and on region files it was trained on, with the file's
 #      density (the summary's "file ... pts/m^2 of occupied 5 m cells": files below min_density are left
-#      to G) and whether the output is byte-identical; where it is not, the two ungated variants too.
+#      to G) and whether the output is byte-identical; where it is not, the two ungated variants too, and
+#      on every file whose density was measured, the hybrid without the band (min_density 0, max_density 5)
+#      (and on ISPRS the hybrid with terraseg-annotate's PMF settings instead of its own).
 #   bash experiments/ground_hybrid.sh > experiments/logs/ground_hybrid.txt
 # Env: BIN (build/bin), CKPT (models/default), REAL (../shared/data/real), OUT (experiments/out/ground_hybrid)
 set -euo pipefail
@@ -28,6 +30,8 @@ declare -A VAR=(
   [g_only]="--set $H.enabled=false"
   [veto_all]="--set $H.veto_max_rejected=1"
   [no_veto]="--set $H.p_reject=0"
+  [annotate_pmf]="--set $H.pmf.cell_size=1 --set $H.pmf.slope=0.5"
+  [no_band]="--set $H.min_density=0 --set $H.max_density=5"
 )
 infer() {  # infer IN OUT VARIANT -> prints the summary's ground hybrid line
   # shellcheck disable=SC2086
@@ -39,14 +43,14 @@ ground_errors() {  # truth pred -> "total [type I, type II]"
 }
 
 echo "## ISPRS total ground error (%) [type I, type II]"
-echo "| sample | default terraseg-infer | project PMF (terraseg-annotate) | model G only (hybrid off) | hybrid, veto on every tile | hybrid, no veto | default <= PMF | acceptance |"
-echo "|---|---|---|---|---|---|---|---|"
+echo "| sample | default terraseg-infer | project PMF (terraseg-annotate) | model G only (hybrid off) | hybrid, veto on every tile | hybrid, no veto | hybrid with terraseg-annotate's PMF settings (1 m, slope 0.5) | default <= PMF | acceptance |"
+echo "|---|---|---|---|---|---|---|---|---|"
 for s in samp11 samp12; do
   in="$REAL/isprs/$s.las"
   "$BIN/terraseg-annotate" --quiet --input "$in" --output "$OUT/$s.pmf.las" --set ground.filter.method=pmf
   pmf=$(ground_errors "$in" "$OUT/$s.pmf.las")
   row=()
-  for v in default g_only veto_all no_veto; do
+  for v in default g_only veto_all no_veto annotate_pmf; do
     infer "$in" "$OUT/$s.$v.las" "$v" > /dev/null
     row+=("$(ground_errors "$in" "$OUT/$s.$v.las")")
   done
@@ -54,7 +58,7 @@ for s in samp11 samp12; do
   d=${row[0]%% *} p=${pmf%% *}
   le=$(awk -v a="$d" -v b="$p" 'BEGIN{print (a <= b) ? "yes" : "no"}')
   ok=$(awk -v a="$d" -v b="$bar" 'BEGIN{print (a <= b) ? "yes (<= " b "%)" : "no (> " b "%)"}')
-  echo "| $s | ${row[0]} | $pmf | ${row[1]} | ${row[2]} | ${row[3]} | $le | $ok |"
+  echo "| $s | ${row[0]} | $pmf | ${row[1]} | ${row[2]} | ${row[3]} | ${row[4]} | $le | $ok |"
 done
 echo
 
@@ -94,11 +98,12 @@ for e in "${FILES[@]}"; do
   same=no
   cmp -s "$OUT/$n.g_only.las" "$OUT/$n.default.las" && same=yes
   score "$in" "$OUT/$n.default.las" "$n" "$seen" "${dens:-not measured}" "default" "$same"
-  if [[ $same == no ]]; then
-    for v in veto_all no_veto; do
-      infer "$in" "$OUT/$n.$v.las" "$v" > /dev/null
-      score "$in" "$OUT/$n.$v.las" "$n" "$seen" "${dens:-not measured}" "hybrid, ${v/_/ }" ""
-    done
-  fi
+  vs=()
+  [[ $same == no ]] && vs=(veto_all no_veto)
+  [[ -n $dens ]] && vs+=(no_band)  # the filter's raster was built: what the density band changes
+  for v in "${vs[@]}"; do
+    infer "$in" "$OUT/$n.$v.las" "$v" > /dev/null
+    score "$in" "$OUT/$n.$v.las" "$n" "$seen" "${dens:-not measured}" "hybrid, ${v/_/ }" ""
+  done
 done
 rm -f "$OUT"/*.las "$OUT"/*.json
