@@ -2,6 +2,8 @@
 // density-adapted voxel size.
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <iterator>
 #include <random>
 
 #include "data/core/classes.hpp"
@@ -9,7 +11,10 @@
 #include "infer/density_adapt.hpp"
 #include "infer/ground_hybrid.hpp"
 #include "infer/postprocess.hpp"
+#include "infer/runner.hpp"
+#include "model/hierarchy.hpp"
 #include "test_support.hpp"
+#include "tiny_model.hpp"
 
 using namespace terraseg;
 
@@ -212,6 +217,48 @@ TEST(GroundHybrid, StreamedRasterMeasuresTheFileDensity) {
     same += uint8_t(w.raster.ground(p.x(), p.y(), p.z())) == direct[i];
   }
   EXPECT_GE(double(same) / c.size(), 0.999);
+}
+
+namespace {
+std::string slurp(const std::string& p) {
+  std::ifstream f(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+}  // namespace
+
+// The runner's file-level band: a file below min_density is left to G (byte-identical to the step
+// off, its density measured and reported), one inside the band is changed, a dense one not measured.
+TEST(GroundHybrid, RunnerLeavesFilesBelowMinDensityToTheModel) {
+  test::TempDir dir;
+  const std::string ckpt = dir.file("ckpt");
+  Hierarchy(test::tiny_meta(48), 3).save(ckpt);
+  const Hierarchy model = Hierarchy::load(ckpt);
+  InferConfig on;
+  on.threads = 1;
+  on.temp_dir = dir.path();
+  ASSERT_TRUE(on.post.ground_hybrid.enabled);  // the default
+  InferConfig off = on;
+  off.post.ground_hybrid.enabled = false;
+  struct Case {
+    double density;
+    bool measured, changes;
+  };
+  for (const Case k : {Case{0.5, true, false}, Case{1.5, true, true}, Case{10.0, false, false}}) {
+    std::vector<uint8_t> truth;
+    PointCloud c = scene(k.density, truth);
+    c.origin = Eigen::Vector3d(500000, 4000000, 100);
+    const std::string in = dir.file("in.las"), a = dir.file("on.las"), b = dir.file("off.las");
+    write_cloud(c, in);
+    const InferReport rep = run_inference(in, a, model, on);
+    run_inference(in, b, model, off);
+    SCOPED_TRACE(k.density);
+    if (k.measured)
+      EXPECT_NEAR(rep.hybrid_density, k.density, 0.1);
+    else
+      EXPECT_LT(rep.hybrid_density, 0.0);
+    EXPECT_EQ(rep.post.ground_hybrid > 0, k.changes);
+    EXPECT_EQ(slurp(a) == slurp(b), !k.changes);
+  }
 }
 
 TEST(GroundHybrid, OccupiedCellDensity) {
