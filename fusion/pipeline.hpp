@@ -5,7 +5,8 @@
 //   to the UAV footprint + buffer, ICP again -> ground of both inputs -> ICP
 //   of the UAV ground in the border band against the city ground, x/y
 //   translation zeroed, composed -> non-rigid vertical seam field (fitted to
-//   city ground points against the dense UAV ground surface; its planar tilt
+//   city ground points against the dense UAV ground surface, and bridge decks
+//   class against class; a quadratic trend plus a B-spline; its planar tilt
 //   moved into the rigid transform as roll/pitch; a refinement ICP of the city
 //   onto the field-corrected UAV, field refitted) -> quality figures and
 //   verdict (fusion/quality.hpp) -> merge.
@@ -76,6 +77,8 @@ struct FuseConfig {
   std::string refine_direction = "city_to_uav";  // city_to_uav (city points onto the dense UAV surface) | uav_to_city
   bool tilt_to_rigid = true;   // the field's best-fit plane over the footprint becomes roll/pitch of the rigid transform
   std::string field_observations = "city_points";  // city_points (city ground vs UAV ground surface) | uav_cells
+  std::vector<int> field_stable_classes{17};  // city_points: these classes (bridge decks) also observed, class against class
+  bool ambiguous_retry = true;  // global search ambiguous: the ICP stages also from the georeferenced pose, the better fit kept
   IcpConfig icp_refine;        // the refinement ICP
   MergeConfig merge;
   QualityConfig quality;       // quality figures and verdict
@@ -119,6 +122,15 @@ struct FuseConfig {
       "ground surface under it: unbiased where the city is sparse) or uav_cells (per cell, the median of UAV ground z "
       "minus a plane through the nearest city ground points, the seam-gap measure)",
       config::one_of({"city_points", "uav_cells"}));
+    v("ambiguous_retry", ambiguous_retry,
+      "when the global search is ambiguous (global_ambiguity above quality.ambiguity_ok), the ICP stages are also run "
+      "from the georeferenced pose and that result is kept if it fits the city better (overlap ratio and median "
+      "residual); the verdict keeps the ambiguity either way (never ok)");
+    v("field_stable_classes", field_stable_classes,
+      "field_observations city_points: ASPRS codes of surfaces as stable as the ground (17 bridge deck) that also give "
+      "field observations, city points of these classes against the UAV surface of the same classes (where both inputs "
+      "are classified): the field is then measured over water under a bridge instead of extrapolated; [] = ground only",
+      config::each(config::in_range<int>(0, 255)));
     v.section("icp_refine", icp_refine, "the refinement ICP of the non-rigid step");
     v.section("merge", merge, "merge: city points inside the UAV footprint removed");
     v.section("quality", quality, "quality figures and the verdict ok / suspect / failed (--strict fails on anything but ok)");
@@ -165,6 +177,7 @@ struct FusionResult {
   std::string uav_ground_source, city_ground_source;  // classification | filter | model (as used)
   bool has_global = false;
   GlobalResult global;                       // the global search (local frame)
+  std::string start = "global search";       // where the ICP stages started: global search | georeference (...)
   Quality quality;                           // figures and verdict of the final result
 
   // A point already in the target CRS (world): rigid transform, then the vertical field.
