@@ -13,7 +13,8 @@
 #      density (the summary's "file ... pts/m^2 of occupied 5 m cells": files below min_density are left
 #      to G) and whether the output is byte-identical; where it is not, the two ungated variants too, and
 #      on every file whose density was measured, the hybrid without the band (min_density 0, max_density 5)
-#      (and on ISPRS the hybrid with terraseg-annotate's PMF settings instead of its own).
+#      (and on ISPRS the hybrid with terraseg-annotate's PMF settings instead of its own);
+#   3. byte-identity of the default with model G only on the denser region files.
 #   bash experiments/ground_hybrid.sh > experiments/logs/ground_hybrid.txt
 # Env: BIN (build/bin), CKPT (models/default), REAL (../shared/data/real), OUT (experiments/out/ground_hybrid)
 set -euo pipefail
@@ -105,5 +106,18 @@ for e in "${FILES[@]}"; do
     infer "$in" "$OUT/$n.$v.las" "$v" > /dev/null
     score "$in" "$OUT/$n.$v.las" "$n" "$seen" "${dens:-not measured}" "hybrid, ${v/_/ }" ""
   done
+done
+echo
+echo "## Denser region files (bounding box >= max_density: the filter runs per tile, only on tiles below it)"
+echo "| file | default byte-identical to model G only |"
+echo "|---|---|"
+for f in regions/corsica_1216477_6051706 delft/ahn3_delft_2 rgb/lidarprod_870000_6618000 stbarth/stbarth_100m \
+         montpellier_dense/mnx_bat montpellier_dense/mnx_bridge montpellier_dense/mnx_crop_1 montpellier_dense/mnx_crop_2; do
+  n=$(basename "$f")
+  infer "$REAL/$f.las" "$OUT/$n.default.las" default > /dev/null
+  infer "$REAL/$f.las" "$OUT/$n.g_only.las" g_only > /dev/null
+  cmp -s "$OUT/$n.default.las" "$OUT/$n.g_only.las" && same=yes || same=no
+  echo "| $n | $same |"
+  rm -f "$OUT/$n".*.las
 done
 rm -f "$OUT"/*.las "$OUT"/*.json
