@@ -25,6 +25,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <random>
 #include <sstream>
 #include <string>
@@ -38,6 +39,7 @@
 #include "fusion/icp.hpp"
 #include "fusion/pipeline.hpp"
 #include "fusion/report.hpp"
+#include "infer/ground_mask.hpp"
 
 using namespace terraseg;
 using namespace terraseg::fusion;
@@ -324,7 +326,33 @@ struct SweepCase {
   double seam_p95 = 0, floor_p95 = 0, seconds = 0;
   Quality quality;
   double global_ambiguity = 0;
+  std::vector<double> stage_xy;  // xy RMSE (m) of the rigid pose after global, ICP 1, ICP 2, the last step
+  // --ground-model: F1 of the model's ground against the files' ground class (-1: not run), its seconds
+  double ground_f1_uav = -1, ground_f1_city = -1, seconds_model = 0;
 };
+
+// F1 of a ground mask against the cloud's own ground class (2).
+double ground_f1(const GroundMask& mask, const PointCloud& c) {
+  size_t tp = 0, fp = 0, fn = 0;
+  for (size_t i = 0; i < mask.size(); ++i) {
+    const bool truth = c.has_classification() && c.classification[i] == 2;
+    tp += mask[i] && truth;
+    fp += mask[i] && !truth;
+    fn += !mask[i] && truth;
+  }
+  return tp ? 2.0 * double(tp) / double(2 * tp + fp + fn) : 0.0;
+}
+
+// xy RMSE of the UAV moved by the rigid world transform T against the truth (every 7th point).
+double rigid_xy_rmse(const PointCloud& uav, const PointCloud& truth, const Eigen::Matrix4d& T) {
+  double s = 0;
+  size_t n = 0;
+  for (size_t i = 0; i < uav.size(); i += 7, ++n) {
+    const Eigen::Vector3d p = T.block<3, 3>(0, 0) * uav.world(i) + T.block<3, 1>(0, 3);
+    s += (p - truth.world(i)).head<2>().squaredNorm();
+  }
+  return n ? std::sqrt(s / double(n)) : 0;
+}
 
 // Random case within the capture range: offsets <= 30 m horizontally and 10 m vertically,
 // yaw <= 15 deg, bowl <= 1.5 m, city density 0.3-4 pts/m2 (log-uniform, at most the source's), crops 60-150 m.
@@ -350,23 +378,59 @@ GenOptions random_case(const PointCloud& src, double density, std::mt19937_64& r
   return g;
 }
 
-void run_case(SweepCase& c, const PointCloud& src, const FuseConfig& cfg) {
+// segmenter: the model's ground of both inputs (ground.source model), else the files' classes.
+void run_case(SweepCase& c, const PointCloud& src, const FuseConfig& cfg, ModelGroundSegmenter* segmenter) {
   Case k = make_case(src, nullptr, c.gen);
   c.floor_p95 = seam_of(k.truth, k.city, cfg).p95;
   auto t0 = Clock::now();
   try {
-    FusionResult r = fuse(k.uav, k.city, cfg, "case " + std::to_string(c.id) + " uav", "city");
+    FuseConfig use = cfg;
+    ModelGround mg;
+    if (segmenter) {
+      mg.uav = (*segmenter)(k.uav, "case " + std::to_string(c.id) + " uav");
+      mg.city = (*segmenter)(k.city, "case " + std::to_string(c.id) + " city");
+      c.ground_f1_uav = ground_f1(mg.uav, k.uav);
+      c.ground_f1_city = ground_f1(mg.city, k.city);
+      c.seconds_model = since(t0);
+      use.ground.source = "model";
+      t0 = Clock::now();
+    }
+    FusionResult r = fuse(k.uav, k.city, use, "case " + std::to_string(c.id) + " uav", "city", mg);
     c.seconds = since(t0);
     PointCloud uc = corrected_uav(k.uav, r);
     c.err = point_errors(k.truth, uc);
     c.seam_p95 = seam_of(uc, k.city, cfg).p95;
     c.verdict = r.quality.verdict;
     c.quality = r.quality;
+    for (const char* st : {"after_global", "after_icp_full", "after_icp_crop"})
+      for (const auto& rec : r.stages)
+        if (rec.name == st) c.stage_xy.push_back(rigid_xy_rmse(k.uav, k.truth, rec.total_world));
+    c.stage_xy.push_back(c.err.rmse_xy);
     for (const auto& s : r.quality.reasons) c.reasons += (c.reasons.empty() ? "" : "; ") + s;
-    if (std::getenv("SWEEP_DEBUG"))
+    if (std::getenv("SWEEP_DEBUG")) {
+      // Residual error split: mean xy offset, yaw about the centroid, z mean.
+      Eigen::Vector3d m = Eigen::Vector3d::Zero(), ct = Eigen::Vector3d::Zero();
+      for (size_t i = 0; i < uc.size(); ++i) {
+        m += uc.world(i) - k.truth.world(i);
+        ct += k.truth.world(i);
+      }
+      m /= double(uc.size());
+      ct /= double(uc.size());
+      double num = 0, den = 0;
+      for (size_t i = 0; i < uc.size(); ++i) {
+        Eigen::Vector2d a = (k.truth.world(i) - ct).head<2>(), d = (uc.world(i) - k.truth.world(i)).head<2>() - m.head<2>();
+        num += a.x() * d.y() - a.y() * d.x();
+        den += a.squaredNorm();
+      }
+      std::fprintf(stderr, "debug: mean error %.3f %.3f %.3f m, yaw error %.4f deg\n", m.x(), m.y(), m.z(),
+                   num / den * 180 / M_PI);
+      for (const auto& rec : r.stages)
+        std::fprintf(stderr, "debug: stage %-15s its %3d conv %d fit %.3f rmse %.3f %.3f s %s\n", rec.name.c_str(),
+                     rec.icp.iterations, int(rec.icp.converged), rec.icp.fitness, rec.icp.rmse, rec.seconds, rec.note.c_str());
       std::fprintf(stderr, "debug: overlap gap median %.3f p95 %.3f cells %zu; field rms %.3f obs %zu outliers %zu\n",
                    r.stages.back().overlap.median, r.stages.back().overlap.p95, r.stages.back().overlap.cells,
                    r.field_stats.rms_residual, r.field_stats.observations, r.field_stats.outliers);
+    }
   } catch (const Error& e) {
     c.seconds = since(t0);
     c.verdict = "error";
@@ -381,9 +445,9 @@ double quantile(std::vector<double> v, double q) {
 }
 
 void print_sweep(const std::vector<SweepCase>& cases, double rmse_ok, double seam_ratio_ok) {
-  std::printf("%3s %-28s %-13s %5s %6s %6s %6s %6s %6s | %7s %6s %6s %6s %6s %5s %7s %6s %6s %6s %5s %-8s %s\n", "id", "source",
+  std::printf("%3s %-28s %-13s %5s %6s %6s %6s %6s %6s | %7s %6s %6s %6s %6s %5s %7s %6s %6s %6s %5s %-23s %-8s %s\n", "id", "source",
               "crop (m)", "dens", "dx", "dy", "dz", "yaw", "bowl", "rmse", "xy", "z", "seam95", "floor", "ratio", "overlap", "resid",
-              "xy_c", "ambig", "s", "verdict", "reasons / error");
+              "xy_c", "ambig", "s", "xy: global/icp1/icp2/end", "verdict", "reasons / error");
   std::vector<double> rmse_all, rmse_succ, ratio_all, secs;
   size_t success = 0, ok_bad = 0, n_ok = 0, n_suspect = 0, n_failed = 0, n_error = 0, fail_flagged = 0, fail_total = 0;
   for (const auto& c : cases) {
@@ -392,12 +456,18 @@ void print_sweep(const std::vector<SweepCase>& cases, double rmse_ok, double sea
     const bool succ = ran && c.err.rmse <= rmse_ok && ratio <= seam_ratio_ok;
     char crop[32];
     std::snprintf(crop, sizeof crop, "%.0fx%.0f", c.gen.crop_size[0], c.gen.crop_size[1]);
-    std::printf("%3d %-28s %-13s %5.2f %6.1f %6.1f %6.1f %6.1f %6.2f | %7.4f %6.3f %6.3f %6.3f %6.3f %5.2f %7.3f %6.3f %6.3f %6.3f %5.2f %-8s %s\n",
+    std::string stages;
+    for (double x : c.stage_xy) {
+      char b[16];
+      std::snprintf(b, sizeof b, "%s%.3f", stages.empty() ? "" : "/", x);
+      stages += b;
+    }
+    std::printf("%3d %-28s %-13s %5.2f %6.1f %6.1f %6.1f %6.1f %6.2f | %7.4f %6.3f %6.3f %6.3f %6.3f %5.2f %7.3f %6.3f %6.3f %6.3f %5.2f %-23s %-8s %s\n",
                 c.id, c.source.c_str(), crop, c.gen.city_density > 0 ? c.gen.city_density : c.source_density,
                 c.gen.offset[0], c.gen.offset[1], c.gen.offset[2], c.gen.yaw_deg, c.gen.bowl, ran ? c.err.rmse : NAN,
                 ran ? c.err.rmse_xy : NAN, ran ? c.err.rmse_z : NAN,
                 ran ? c.seam_p95 : NAN, c.floor_p95, ran ? ratio : NAN, c.quality.overlap_ratio, c.quality.residual_median,
-                c.quality.xy_constraint, c.quality.ambiguity, c.seconds, c.verdict.c_str(),
+                c.quality.xy_constraint, c.quality.ambiguity, c.seconds, stages.c_str(), c.verdict.c_str(),
                 ran ? c.reasons.c_str() : c.error.c_str());
     secs.push_back(c.seconds);
     if (ran) {
@@ -430,9 +500,20 @@ void print_sweep(const std::vector<SweepCase>& cases, double rmse_ok, double sea
               n_ok, n_suspect, n_failed, n_error, ok_bad, fail_flagged, fail_total);
   std::printf("registration seconds (fuse()): median %.2f p90 %.2f max %.2f\n", quantile(secs, 0.5), quantile(secs, 0.9),
               quantile(secs, 1.0));
+  std::vector<double> f1u, f1c, secm;
+  for (const auto& c : cases)
+    if (c.ground_f1_uav >= 0) {
+      f1u.push_back(c.ground_f1_uav);
+      f1c.push_back(c.ground_f1_city);
+      secm.push_back(c.seconds_model);
+    }
+  if (!f1u.empty())
+    std::printf("ground from the model (F1 against the files' class 2): UAV median %.3f min %.3f; city median %.3f min %.3f; "
+                "model seconds per case median %.2f\n",
+                quantile(f1u, 0.5), quantile(f1u, 0.0), quantile(f1c, 0.5), quantile(f1c, 0.0), quantile(secm, 0.5));
 }
 
-void sweep(const std::string& data, int n, uint64_t seed, const FuseConfig& cfg, int only) {
+void sweep(const std::string& data, int n, uint64_t seed, const FuseConfig& cfg, int only, ModelGroundSegmenter* segmenter) {
   std::mt19937_64 rng(seed);
   const auto& sources = sweep_sources();
   std::vector<SweepCase> cases;
@@ -456,7 +537,7 @@ void sweep(const std::string& data, int n, uint64_t seed, const FuseConfig& cfg,
       c.source_density = density;
       c.gen = random_case(src, density, rng, seed * 1000 + uint64_t(id));
       if (only >= 0 && id != only) continue;
-      run_case(c, src, cfg);
+      run_case(c, src, cfg, segmenter);
       std::fprintf(stderr, "case %d (%s): %s rmse %.4f seam %.3f floor %.3f %.2f s\n", id, c.source.c_str(),
                    c.verdict.c_str(), c.err.rmse, c.seam_p95, c.floor_p95, c.seconds);
       cases.push_back(c);
@@ -522,6 +603,9 @@ int main(int argc, char** argv) {
     sw->add_option("--seed", sweep_seed, "seed of the case draw");
     sw->add_option("--only", only, "run only this case id (the draw is the same)");
     sw->add_option("--set", sweep_sets, "key=value of the fusion config (as terraseg-fuse --set)");
+    std::string ground_model;
+    sw->add_option("--ground-model", ground_model,
+                   "checkpoint: both inputs' ground from its model G (ground.source model) instead of the files' classes");
     int rc = cli::parse(app, argc, argv);
     if (rc >= 0) return rc;
     if (sw->parsed()) {
@@ -529,7 +613,9 @@ int main(int argc, char** argv) {
       for (const auto& kv : sweep_sets) config::apply(cfg, config::override_node(kv), "--set " + kv);
       config::validate(cfg, "sweep --set");
       log::set_quiet(true);
-      sweep(data, n_cases, sweep_seed, cfg, only);
+      std::unique_ptr<ModelGroundSegmenter> segmenter;
+      if (!ground_model.empty()) segmenter = std::make_unique<ModelGroundSegmenter>(ground_model);
+      sweep(data, n_cases, sweep_seed, cfg, only, segmenter.get());
     } else if (gen->parsed()) {
       generate(g);
     } else if (ev->parsed()) {

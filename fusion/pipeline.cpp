@@ -8,6 +8,7 @@
 #include <memory>
 #include <cmath>
 #include <sstream>
+#include <unordered_set>
 
 #include "data/core/error.hpp"
 #include "data/io/crs.hpp"
@@ -59,32 +60,63 @@ void bbox2(const std::vector<Eigen::Vector3d>& p, Eigen::Vector2d& lo, Eigen::Ve
   }
 }
 
-std::vector<size_t> ground_indices(const PointCloud& c, const GroundConfig& g, const std::string& name) {
+size_t count_ground_by_class(const PointCloud& c, const GroundConfig& g) {
+  if (!c.has_classification()) return 0;
+  std::array<bool, 256> lut{};
+  for (int k : g.classes) lut[size_t(k)] = true;
+  size_t n = 0;
+  for (size_t i = 0; i < c.size(); ++i) n += lut[c.classification[i]];
+  return n;
+}
+
+std::vector<size_t> ground_by_class(const PointCloud& c, const GroundConfig& g, const std::string& name) {
+  if (!c.has_classification())
+    throw Error(name, "no ground found: the cloud has no classification (ground.source: classification needs ASPRS class " +
+                          std::to_string(g.classes.empty() ? 2 : g.classes[0]) + "; use ground.source: model, filter or auto)");
   std::array<bool, 256> lut{};
   for (int k : g.classes) lut[size_t(k)] = true;
   std::vector<size_t> idx;
-  if (c.has_classification() && g.source != "filter") {
-    for (size_t i = 0; i < c.size(); ++i)
-      if (lut[c.classification[i]]) idx.push_back(i);
-  }
-  bool filtered = false;
-  if (g.source == "filter" || (g.source == "auto" && idx.size() < g.min_points)) {
-    idx.clear();
-    las::require_metric_crs(c.crs, name, "the ground filter of terraseg-fuse");
-    std::vector<Eigen::Vector3f> pts(c.size());
-    const float sxy = float(c.xy_metres_per_unit()), sz = float(c.z_metres_per_unit());
-    for (size_t i = 0; i < c.size(); ++i) pts[i] = Eigen::Vector3f(c.xyz[i].x() * sxy, c.xyz[i].y() * sxy, c.xyz[i].z() * sz);
-    std::vector<uint8_t> m = ground_filter(pts, g.filter);
-    for (size_t i = 0; i < m.size(); ++i)
-      if (m[i]) idx.push_back(i);
-    filtered = true;
-  } else if (!c.has_classification()) {
-    throw Error(name, "no ground found: the cloud has no classification (ground.source: classification needs ASPRS class " +
-                          std::to_string(g.classes.empty() ? 2 : g.classes[0]) + "; use ground.source: filter or auto)");
-  }
+  for (size_t i = 0; i < c.size(); ++i)
+    if (lut[c.classification[i]]) idx.push_back(i);
+  return idx;
+}
+
+std::vector<size_t> ground_by_filter(const PointCloud& c, const GroundConfig& g, const std::string& name) {
+  las::require_metric_crs(c.crs, name, "the ground filter of terraseg-fuse");
+  std::vector<Eigen::Vector3f> pts(c.size());
+  const float sxy = float(c.xy_metres_per_unit()), sz = float(c.z_metres_per_unit());
+  for (size_t i = 0; i < c.size(); ++i) pts[i] = Eigen::Vector3f(c.xyz[i].x() * sxy, c.xyz[i].y() * sxy, c.xyz[i].z() * sz);
+  std::vector<uint8_t> m = ground_filter(pts, g.filter);
+  std::vector<size_t> idx;
+  for (size_t i = 0; i < m.size(); ++i)
+    if (m[i]) idx.push_back(i);
+  return idx;
+}
+
+std::vector<size_t> ground_by_model(const PointCloud& c, const GroundMask& mask, const std::string& name) {
+  if (mask.empty())
+    throw Error(name, "ground.source: model needs the segmentation model's ground of this input (terraseg-fuse runs "
+                      "the checkpoint of --checkpoint; library callers pass it to fuse())");
+  if (mask.size() != c.size())
+    throw Error(name, "the model's ground has " + std::to_string(mask.size()) + " values for " + std::to_string(c.size()) +
+                          " points");
+  std::vector<size_t> idx;
+  for (size_t i = 0; i < mask.size(); ++i)
+    if (mask[i]) idx.push_back(i);
+  return idx;
+}
+
+// The ground of one input and where it came from (classification | filter | model).
+std::vector<size_t> ground_indices(const PointCloud& c, const GroundConfig& g, const GroundMask& model,
+                                   const std::string& name, std::string& source) {
+  source = g.source;
+  if (g.source == "auto") source = !needs_model_ground(c, g) ? "classification" : !model.empty() ? "model" : "filter";
+  std::vector<size_t> idx = source == "classification" ? ground_by_class(c, g, name)
+                            : source == "filter"       ? ground_by_filter(c, g, name)
+                                                       : ground_by_model(c, model, name);
   if (idx.size() < g.min_points)
     throw Error(name, "no ground found: " + std::to_string(idx.size()) + " points are ground" +
-                          (filtered ? " by the ground filter" : " by class") + " (need at least " +
+                          (source == "classification" ? " by class" : " by the " + source) + " (need at least " +
                           std::to_string(g.min_points) + ")");
   return idx;
 }
@@ -141,9 +173,12 @@ struct Work {
   GapContext gc;
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();  // rigid transform so far (local)
   std::vector<Eigen::Vector3d> city_crop_ground;
+  std::vector<Eigen::Vector3d> uav_stable, city_stable;  // field_stable_classes points (UAV downsampled, city near the UAV)
+  std::vector<Eigen::Vector3d> city_crop_stable;
   std::unique_ptr<IcpTarget> crop_target;
   double city_spacing = 1;                     // mean xy spacing of the city crop
   SeamField field;                             // local frame
+  std::vector<Eigen::Vector2d> field_obs_xy;   // where the last field fit had observations (local)
 };
 
 // A stage after an ICP that replaced T by `total`: step and total transforms, seam, time.
@@ -246,11 +281,29 @@ std::vector<Eigen::Vector3d> near_uav(const Work& w, const std::vector<Eigen::Ve
   return out;
 }
 
-// Ground of both inputs (needed for the seam gap at every stage), the city ground surface, the ICP clouds.
-void select_ground(const PointCloud& uav, const PointCloud& city, Work& w) {
+// Points of the field_stable_classes (bridge decks: surfaces as stable as the
+// ground) of both inputs, by class; none unless both have them.
+void select_stable(const PointCloud& uav, const PointCloud& city, double near, Work& w) {
   const FuseConfig& cfg = w.cfg;
-  std::vector<size_t> ug = ground_indices(uav, cfg.ground, w.uav_name);
-  std::vector<size_t> cg = ground_indices(city, cfg.ground, w.city_name);
+  if (cfg.field_stable_classes.empty() || !uav.has_classification() || !city.has_classification()) return;
+  std::array<bool, 256> lut{};
+  for (int k : cfg.field_stable_classes) lut[size_t(k)] = true;
+  std::vector<Eigen::Vector3d> u, c;
+  for (size_t i = 0; i < uav.size(); ++i)
+    if (lut[uav.classification[i]]) u.push_back(w.U[i]);
+  for (size_t i = 0; i < city.size(); ++i)
+    if (lut[city.classification[i]]) c.push_back(w.C[i]);
+  c = near_uav(w, c, near);
+  if (u.size() < cfg.ground.min_points || c.size() < cfg.ground.min_points) return;
+  w.uav_stable = voxel_downsample(u, cfg.ground_voxel);
+  w.city_stable = std::move(c);
+}
+
+// Ground of both inputs (needed for the seam gap at every stage), the city ground surface, the ICP clouds.
+void select_ground(const PointCloud& uav, const PointCloud& city, const ModelGround& model, Work& w) {
+  const FuseConfig& cfg = w.cfg;
+  std::vector<size_t> ug = ground_indices(uav, cfg.ground, model.uav, w.uav_name, w.r.uav_ground_source);
+  std::vector<size_t> cg = ground_indices(city, cfg.ground, model.city, w.city_name, w.r.city_ground_source);
   w.r.uav_ground_points = ug.size();
   // City ground near the UAV (bbox + buffer + a margin for the misalignment).
   const double near = cfg.crop_buffer + 30.0 + (cfg.global.enabled ? cfg.global.max_offset_xy : 0.0);
@@ -271,6 +324,7 @@ void select_ground(const PointCloud& uav, const PointCloud& city, Work& w) {
   }
   w.uav_ground = voxel_downsample(full, cfg.ground_voxel);
   w.uav_ground_raw = voxel_downsample(raw, cfg.ground_voxel);
+  select_stable(uav, city, near, w);
   w.surface = std::make_unique<GroundSurface>(w.city_ground, cfg.border.neighbours, 0.0);
   w.r.cell = resolve_cell(cfg.border, *w.surface);
   w.surface->set_max_radius(cfg.border.max_radius > 0 ? cfg.border.max_radius : 3.0 * w.r.cell);
@@ -354,6 +408,8 @@ void icp_crop_step(Work& w) {
                                  std::to_string(cfg.crop_buffer) + " m of the UAV footprint");
   for (const auto& p : w.city_ground)
     if (fp.contains_buffered(p.x(), p.y(), cfg.crop_buffer)) w.city_crop_ground.push_back(p);
+  for (const auto& p : w.city_stable)
+    if (fp.contains_buffered(p.x(), p.y(), cfg.crop_buffer)) w.city_crop_stable.push_back(p);
   Eigen::Vector2d lo, hi;
   bbox2(crop, lo, hi);
   w.city_spacing = std::sqrt(std::max(1.0, (hi - lo).prod()) / double(crop.size()));
@@ -410,22 +466,131 @@ void ground_step(Work& w) {
   log::info("steps 3-5 ground border: " + gap_text(s.seam));
 }
 
-// The seam field fitted to the ground differences under the rigid transform Tc.
+// Per cell of the city ground inside the footprint fp: the median of (city
+// ground z - the height of the UAV ground surface under it), the UAV moved by
+// Tc and then `field`. The UAV ground is dense, so its local planes do not
+// smooth the terrain the way planes through a sparse city's points do.
+std::vector<GroundDiff> surface_differences(const Work& w, const std::vector<Eigen::Vector3d>& uav_pts,
+                                            const std::vector<Eigen::Vector3d>& city_pts, const Eigen::Matrix4d& Tc,
+                                            const SeamField* field, const Footprint& fp) {
+  std::vector<Eigen::Vector3d> ug = transformed(uav_pts, Tc);
+  if (field)
+    for (auto& p : ug) p.z() += field->eval(p.x(), p.y());
+  GroundSurface uav_surface(ug, w.cfg.border.neighbours, std::max(1.0, 4.0 * w.cfg.ground_voxel));
+  std::vector<Eigen::Vector3d> city;
+  for (const auto& p : city_pts)
+    if (fp.contains(p.x(), p.y())) city.push_back(p);
+  return ground_differences(city, uav_surface, fp, w.r.cell);
+}
+std::vector<GroundDiff> city_ground_differences(const Work& w, const Eigen::Matrix4d& Tc, const SeamField* field,
+                                                const Footprint& fp) {
+  return surface_differences(w, w.uav_ground, w.city_crop_ground, Tc, field, fp);
+}
+
+// The seam field fitted to the ground differences under the rigid transform Tc:
+// city ground points against the UAV ground surface (field_observations
+// city_points), or UAV ground cells against the city ground surface (uav_cells).
 SeamField fit_field(Work& w, const Eigen::Matrix4d& Tc) {
   const FuseConfig& cfg = w.cfg;
-  StageRecord tmp;
+  const Footprint fp = Footprint::from_points3(transformed(w.hull_pts, Tc));
   std::vector<GroundDiff> diffs;
-  Footprint fp;
-  measure(w.gc, Tc, nullptr, tmp, &diffs, &fp);
+  double sign = -1;  // the field value is city minus UAV
+  if (cfg.field_observations == "city_points") {
+    diffs = city_ground_differences(w, Tc, nullptr, fp);
+    // Bridge decks (field_stable_classes) against the same class of the UAV:
+    // observations over water or cuttings that have no ground.
+    if (!w.uav_stable.empty() && !w.city_crop_stable.empty()) {
+      std::vector<GroundDiff> d = surface_differences(w, w.uav_stable, w.city_crop_stable, Tc, nullptr, fp);
+      diffs.insert(diffs.end(), d.begin(), d.end());
+    }
+    sign = 1;
+  } else {
+    StageRecord tmp;
+    measure(w.gc, Tc, nullptr, tmp, &diffs);
+  }
   std::vector<FieldObservation> obs;
   obs.reserve(diffs.size());
   for (const auto& d : diffs) {
     if (d.border_distance < -cfg.border.band_width) continue;  // far outside the footprint: not UAV ground
     double wt = d.border_distance <= cfg.border.band_width ? cfg.field.border_weight : 1.0;
-    obs.push_back({d.x, d.y, -d.gap, wt * std::min(1.0, d.count / 3.0)});
+    obs.push_back({d.x, d.y, sign * d.gap, wt * std::min(1.0, d.count / 3.0)});
   }
   if (obs.empty()) throw Error(w.uav_name, "no ground found where the UAV and city ground overlap (non-rigid step)");
+  w.field_obs_xy.clear();
+  for (const auto& o : obs) w.field_obs_xy.emplace_back(o.x, o.y);
   return fit_seam_field(obs, fp.min(), fp.max(), cfg.field, &w.r.field_stats);
+}
+
+// The refinement ICP: the field-corrected UAV (rigid T, then the field) and the
+// city crop. city_to_uav registers the city points inside the footprint onto
+// the dense UAV surface (accurate normals) and inverts the result.
+IcpResult refine_icp(Work& w) {
+  const FuseConfig& cfg = w.cfg;
+  std::vector<Eigen::Vector3d> corr = transformed(w.src, w.T);
+  for (auto& p : corr) p.z() += w.field.eval(p.x(), p.y());
+  const Eigen::Matrix4d I = Eigen::Matrix4d::Identity();
+  if (cfg.refine_direction == "uav_to_city") return icp(corr, *w.crop_target, I, cfg.icp_refine, "non-rigid refinement ICP");
+  const Footprint fp = Footprint::from_points3(corr);
+  std::vector<Eigen::Vector3d> city;
+  for (const auto& p : w.crop_target->points())
+    if (fp.signed_distance(p.x(), p.y()) >= 1.0) city.push_back(p);
+  IcpTarget uav(std::move(corr));
+  IcpResult r = icp(city, uav, I, cfg.icp_refine, "non-rigid refinement ICP (city onto UAV)");
+  r.transform = r.transform.inverse().eval();
+  return r;
+}
+
+// The rigid roll/pitch (about the footprint's ground centroid, local frame) that
+// produces the tilt of the field's best-fit plane over the supported footprint.
+Eigen::Matrix4d field_tilt(const Work& w) {
+  const std::vector<Eigen::Vector3d> hull = transformed(w.hull_pts, w.T);
+  const Footprint fp = Footprint::from_points3(hull);
+  const double step = std::max(1.0, 0.5 * w.field.spacing());
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero(), c = Eigen::Vector3d::Zero();
+  // Only where the field rests on observations: elsewhere it is the smoothness
+  // term's extrapolation (water, large buildings), not a measured tilt.
+  std::unordered_set<int64_t> seen;
+  auto key = [step](double x, double y) {
+    return (int64_t(std::floor(x / step)) << 32) ^ (int64_t(std::floor(y / step)) & 0xffffffff);
+  };
+  for (const auto& o : w.field_obs_xy) seen.insert(key(o.x(), o.y()));
+  auto supported = [&](double x, double y) {
+    for (int dj = -1; dj <= 1; ++dj)
+      for (int di = -1; di <= 1; ++di)
+        if (seen.count(key(x + di * step, y + dj * step))) return true;
+    return false;
+  };
+  std::vector<Eigen::Vector2d> xy;
+  for (double y = fp.min().y(); y <= fp.max().y(); y += step)
+    for (double x = fp.min().x(); x <= fp.max().x(); x += step)
+      if (fp.contains(x, y) && supported(x, y)) xy.emplace_back(x, y);
+  if (xy.size() < 3) return Eigen::Matrix4d::Identity();
+  for (const auto& p : xy) c.head<2>() += p;
+  c.head<2>() /= double(xy.size());
+  for (const auto& p : xy) {
+    const Eigen::Vector3d row(1, p.x() - c.x(), p.y() - c.y());
+    A += row * row.transpose();
+    b += row * w.field.eval(p.x(), p.y());
+  }
+  const Eigen::Vector3d plane = A.ldlt().solve(b);  // dz = a + gx (x - cx) + gy (y - cy)
+  for (const auto& p : transformed(w.uav_ground, w.T)) c.z() += p.z();
+  c.z() /= double(std::max<size_t>(1, w.uav_ground.size()));
+  const Eigen::Vector3d omega(plane[2], -plane[1], 0);  // (omega x d).z = gx dx + gy dy
+  if (!omega.allFinite() || omega.norm() < 1e-12) return Eigen::Matrix4d::Identity();
+  Eigen::Matrix4d R = Eigen::Matrix4d::Identity();
+  R.block<3, 3>(0, 0) = Eigen::AngleAxisd(omega.norm(), omega.normalized()).toRotationMatrix();
+  return translation(c) * R * translation(-c);
+}
+
+// Field fit under w.T, its tilt moved into w.T (tilt_to_rigid) and the field refitted; returns that rigid step.
+Eigen::Matrix4d fit_field_and_tilt(Work& w) {
+  w.field = fit_field(w, w.T);
+  if (!w.cfg.tilt_to_rigid) return Eigen::Matrix4d::Identity();
+  const Eigen::Matrix4d tilt = field_tilt(w);
+  w.T = tilt * w.T;
+  w.field = fit_field(w, w.T);
+  return tilt;
 }
 
 // Beyond the paper: the non-rigid vertical field. The bowl biased the rigid
@@ -435,24 +600,21 @@ void nonrigid_step(Work& w) {
   const FuseConfig& cfg = w.cfg;
   if (!cfg.field.enabled) return;
   auto t0 = Clock::now();
-  w.field = fit_field(w, w.T);
+  Eigen::Matrix4d step = fit_field_and_tilt(w);
   IcpResult refine;
-  Eigen::Matrix4d step = Eigen::Matrix4d::Identity();
   for (int round = 0; round < cfg.refine_rounds; ++round) {
-    std::vector<Eigen::Vector3d> corr = transformed(w.src, w.T);
-    for (auto& p : corr) p.z() += w.field.eval(p.x(), p.y());
-    refine = icp(corr, *w.crop_target, Eigen::Matrix4d::Identity(), cfg.icp_refine, "non-rigid refinement ICP");
+    refine = refine_icp(w);
     step = refine.transform * step;
     w.T = refine.transform * w.T;
-    w.field = fit_field(w, w.T);
+    step = fit_field_and_tilt(w) * step;
   }
   StageRecord s;
   s.name = "after_nonrigid";
+  s.step_world = to_world(step, w.r.origin);
   if (cfg.refine_rounds > 0) {
     s.has_icp = true;
     s.icp = refine;
     s.icp.transform = step;
-    s.step_world = to_world(step, w.r.origin);
   }
   s.total_world = to_world(w.T, w.r.origin);
   measure(w.gc, w.T, &w.field, s);
@@ -493,8 +655,13 @@ void finish(Work& w) {
   const FieldFitStats& fs = r.field_stats;
   q.field_support = q.has_field ? double(fs.observations) / double(std::max(1, fs.grid_x * fs.grid_y)) : 0.0;
   measure_overlap(corr, *w.crop_target, w.cfg.icp_crop.neighbours, dist, q);
-  q.seam_valid = r.stages.back().seam.valid();
-  q.seam_p95 = r.stages.back().seam.p95;
+  // The seam of the verdict: city ground points against the corrected UAV ground surface
+  // (the stages' seam gap, UAV ground against planes through the city ground, also
+  // measures how rough the terrain is between sparse city points).
+  const Footprint fp = Footprint::from_points3(transformed(w.hull_pts, w.T));
+  const SeamGapStats seam = seam_gap(city_ground_differences(w, w.T, &w.field, fp), w.cfg.border.band_width);
+  q.seam_valid = seam.valid();
+  q.seam_p95 = seam.p95;
   q.has_ambiguity = r.has_global;
   q.ambiguity = r.global.ambiguity;
   judge(q, w.cfg.quality);
@@ -507,15 +674,19 @@ void finish(Work& w) {
 }
 }  // namespace
 
-FusionResult fuse(const PointCloud& uav, const PointCloud& city, const FuseConfig& cfg, const std::string& uav_name,
-                  const std::string& city_name) {
-  if (uav.empty()) throw Error(uav_name, "the UAV cloud has no points");
-  if (city.empty()) throw Error(city_name, "the city cloud has no points");
+bool needs_model_ground(const PointCloud& cloud, const GroundConfig& g) {
+  return g.source == "model" || (g.source == "auto" && count_ground_by_class(cloud, g) < g.min_points);
+}
+
+namespace {
+// One registration, georeference to verdict.
+FusionResult register_pair(const PointCloud& uav, const PointCloud& city, const FuseConfig& cfg,
+                           const std::string& uav_name, const std::string& city_name, const ModelGround& model_ground) {
   FusionResult r;
   auto t_all = Clock::now();
   Work w(cfg, uav_name, city_name, r);
   georeference(uav, city, w);
-  select_ground(uav, city, w);
+  select_ground(uav, city, model_ground, w);
   record_coarse_stages(w);
   global_step(w);
   icp_full_step(w);
@@ -524,6 +695,55 @@ FusionResult fuse(const PointCloud& uav, const PointCloud& city, const FuseConfi
   nonrigid_step(w);
   finish(w);
   log::info("fusion registration done in " + std::to_string(since(t_all)) + " s");
+  return r;
+}
+
+// When the global search had no distinct peak (global_ambiguity above
+// quality.ambiguity_ok) its pose is a guess among look-alikes: the ICP stages
+// are also run from the georeferenced pose, and that result is kept when it
+// fits the city better on both the overlap ratio and the median residual. The
+// search's ambiguity stays a figure of the verdict either way, so such a
+// fusion is never `ok`.
+void retry_from_georeference(const PointCloud& uav, const PointCloud& city, const FuseConfig& cfg,
+                             const std::string& uav_name, const std::string& city_name, const ModelGround& model_ground,
+                             FusionResult& r) {
+  FuseConfig c = cfg;
+  c.global.enabled = false;
+  FusionResult g;
+  try {
+    g = register_pair(uav, city, c, uav_name, city_name, model_ground);
+  } catch (const Error& e) {
+    log::info(std::string("from the georeferenced pose: ") + e.what() + "; the global search's pose is kept");
+    return;
+  }
+  const Quality &a = r.quality, &b = g.quality;
+  const bool better = b.overlap_ratio >= a.overlap_ratio && b.residual_median < a.residual_median;
+  std::ostringstream o;
+  o.setf(std::ios::fixed);
+  o.precision(3);
+  o << "global search ambiguous (" << r.global.ambiguity << "): from the georeferenced pose, overlap " << b.overlap_ratio
+    << " and residual " << b.residual_median << " m against " << a.overlap_ratio << " and " << a.residual_median
+    << " m from the search's pose; kept: " << (better ? "the georeferenced start" : "the search's pose");
+  if (better) {
+    g.has_global = true;
+    g.global = r.global;
+    g.start = "georeference (global search ambiguous)";
+    g.quality.has_ambiguity = true;
+    g.quality.ambiguity = r.global.ambiguity;
+    judge(g.quality, cfg.quality);
+    r = std::move(g);
+  }
+  log::warn(uav_name + ": " + o.str() + "; fusion verdict " + r.quality.verdict);
+}
+}  // namespace
+
+FusionResult fuse(const PointCloud& uav, const PointCloud& city, const FuseConfig& cfg, const std::string& uav_name,
+                  const std::string& city_name, const ModelGround& model_ground) {
+  if (uav.empty()) throw Error(uav_name, "the UAV cloud has no points");
+  if (city.empty()) throw Error(city_name, "the city cloud has no points");
+  FusionResult r = register_pair(uav, city, cfg, uav_name, city_name, model_ground);
+  if (cfg.ambiguous_retry && r.has_global && r.global.ambiguity > cfg.quality.ambiguity_ok)
+    retry_from_georeference(uav, city, cfg, uav_name, city_name, model_ground, r);
   return r;
 }
 
@@ -581,6 +801,14 @@ FusionResult fuse_files(const FuseFiles& f, const FuseConfig& cfg) {
   auto t0 = Clock::now();
   PointCloud uav = read_cloud(f.uav);
   PointCloud city = read_cloud(f.city);
+  // The model sees each input as read (its own units and CRS).
+  const auto t_model = Clock::now();
+  ModelGround model_ground;
+  if (f.ground_model) {
+    if (needs_model_ground(uav, cfg.ground)) model_ground.uav = f.ground_model(uav, f.uav);
+    if (needs_model_ground(city, cfg.ground)) model_ground.city = f.ground_model(city, f.city);
+  }
+  const double seconds_ground_model = since(t_model);
   // Feet-based inputs are converted to metres (every option is in metres). The
   // CRS then still names feet, so such an input cannot also be reprojected.
   {
@@ -607,9 +835,11 @@ FusionResult fuse_files(const FuseFiles& f, const FuseConfig& cfg) {
   ex.uav_out_path = f.uav_out;
   ex.uav_points = uav.size();
   ex.city_points = city.size();
-  ex.seconds_read = since(t0);
+  ex.seconds_ground_model = seconds_ground_model;
+  ex.seconds_read = since(t0) - seconds_ground_model;
   auto t1 = Clock::now();
-  FusionResult r = fuse(uav, city, cfg, f.uav, f.city);
+  FusionResult r = fuse(uav, city, cfg, f.uav, f.city, model_ground);
+  ex.seconds_register = since(t1);
   PointCloud uc = corrected_uav(uav, r);
   PointCloud fused = merged_cloud(city, uc, r, cfg, &ex.merge);
   ex.seconds_fuse = since(t1);

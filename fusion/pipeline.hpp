@@ -4,8 +4,12 @@
 //   x/y shift, fusion/global_search.hpp) -> ICP on the full downsampled clouds -> crop the city
 //   to the UAV footprint + buffer, ICP again -> ground of both inputs -> ICP
 //   of the UAV ground in the border band against the city ground, x/y
-//   translation zeroed, composed -> non-rigid vertical seam field -> quality
-//   figures and verdict (fusion/quality.hpp) -> merge.
+//   translation zeroed, composed -> non-rigid vertical seam field (fitted to
+//   city ground points against the dense UAV ground surface, and bridge decks
+//   class against class; a quadratic trend plus a B-spline; its planar tilt
+//   moved into the rigid transform as roll/pitch; a refinement ICP of the city
+//   onto the field-corrected UAV, field refitted) -> quality figures and
+//   verdict (fusion/quality.hpp) -> merge.
 //
 // For the mesh engineer: fuse() returns a FusionResult; apply it to a vertex
 // given in the UAV input's world coordinates (its own CRS) with
@@ -16,6 +20,8 @@
 // (fusion/report.hpp).
 #pragma once
 #include <Eigen/Core>
+#include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -35,17 +41,19 @@
 namespace terraseg::fusion {
 
 struct GroundConfig {
-  std::string source = "classification";  // classification | filter | auto
+  std::string source = "auto";            // classification | filter | model | auto
   std::vector<int> classes{2};            // ASPRS codes that are ground (source classification)
   size_t min_points = 30;                 // fewer ground points than this in an input = "no ground found"
   GroundFilterConfig filter;              // the classical ground filter (source filter / auto)
   template <class V>
   void visit(V& v) {
     v("source", source,
-      "ground source: classification (the inputs' ASPRS classes), filter (the classical ground filter, data/ground_filter.hpp) "
-      "or auto (classification where an input has ground classes, else the filter)",
-      config::one_of({"classification", "filter", "auto"}));
-    v.section("filter", filter, "classical ground filter (PMF or CSF) for source filter / auto");
+      "ground source: classification (the inputs' ASPRS classes), filter (the classical ground filter, "
+      "data/label/ground_filter.hpp), model (G of the segmentation checkpoint, terraseg-fuse --checkpoint) or auto "
+      "(classification where an input has at least min_points ground points by class, else the model; the filter "
+      "where no model is available)",
+      config::one_of({"classification", "filter", "model", "auto"}));
+    v.section("filter", filter, "classical ground filter (PMF or CSF) for source filter");
     v("classes", classes, "ASPRS codes taken as ground", config::each(config::in_range<int>(0, 255)));
     v("min_points", min_points, "an input with fewer ground points than this fails with 'no ground found'",
       config::positive<size_t>());
@@ -66,6 +74,11 @@ struct FuseConfig {
   GroundBorderConfig border;   // step 4 band and the seam-gap measure
   SeamFieldConfig field;       // non-rigid step
   int refine_rounds = 1;       // non-rigid step: rigid re-registration of the field-corrected UAV, field refitted
+  std::string refine_direction = "city_to_uav";  // city_to_uav (city points onto the dense UAV surface) | uav_to_city
+  bool tilt_to_rigid = true;   // the field's best-fit plane over the footprint becomes roll/pitch of the rigid transform
+  std::string field_observations = "city_points";  // city_points (city ground vs UAV ground surface) | uav_cells
+  std::vector<int> field_stable_classes{17};  // city_points: these classes (bridge decks) also observed, class against class
+  bool ambiguous_retry = true;  // global search ambiguous: the ICP stages also from the georeferenced pose, the better fit kept
   IcpConfig icp_refine;        // the refinement ICP
   MergeConfig merge;
   QualityConfig quality;       // quality figures and verdict
@@ -96,6 +109,28 @@ struct FuseConfig {
     v.section("field", field, "beyond the paper: non-rigid vertical seam field");
     v("refine_rounds", refine_rounds, "non-rigid step: rounds of rigid re-registration of the field-corrected UAV against the city crop, each followed by a field refit (0 = none)",
       config::in_range<int>(0, 10));
+    v("refine_direction", refine_direction,
+      "direction of the refinement ICP: city_to_uav (the city crop's points registered onto the dense, field-corrected UAV "
+      "surface, then inverted: the sparse city's coarse normals cannot bias x/y) or uav_to_city",
+      config::one_of({"city_to_uav", "uav_to_city"}));
+    v("tilt_to_rigid", tilt_to_rigid,
+      "non-rigid step: the tilt of the field's best-fit plane over the footprint is moved into the rigid transform "
+      "(roll/pitch about the footprint centre) and the field refitted: a tilt is rigid (it also moves raised points "
+      "sideways), so the field keeps only what no rigid motion explains");
+    v("field_observations", field_observations,
+      "what the non-rigid field is fitted to: city_points (per cell, the median of city ground point z minus the UAV "
+      "ground surface under it: unbiased where the city is sparse) or uav_cells (per cell, the median of UAV ground z "
+      "minus a plane through the nearest city ground points, the seam-gap measure)",
+      config::one_of({"city_points", "uav_cells"}));
+    v("ambiguous_retry", ambiguous_retry,
+      "when the global search is ambiguous (global_ambiguity above quality.ambiguity_ok), the ICP stages are also run "
+      "from the georeferenced pose and that result is kept if it fits the city better (overlap ratio and median "
+      "residual); the verdict keeps the ambiguity either way (never ok)");
+    v("field_stable_classes", field_stable_classes,
+      "field_observations city_points: ASPRS codes of surfaces as stable as the ground (17 bridge deck) that also give "
+      "field observations, city points of these classes against the UAV surface of the same classes (where both inputs "
+      "are classified): the field is then measured over water under a bridge instead of extrapolated; [] = ground only",
+      config::each(config::in_range<int>(0, 255)));
     v.section("icp_refine", icp_refine, "the refinement ICP of the non-rigid step");
     v.section("merge", merge, "merge: city points inside the UAV footprint removed");
     v.section("quality", quality, "quality figures and the verdict ok / suspect / failed (--strict fails on anything but ok)");
@@ -139,8 +174,10 @@ struct FusionResult {
   FieldFitStats field_stats;
   double cell = 0;                           // ground-difference cell used (metres)
   size_t uav_ground_points = 0, city_ground_points = 0;
+  std::string uav_ground_source, city_ground_source;  // classification | filter | model (as used)
   bool has_global = false;
   GlobalResult global;                       // the global search (local frame)
+  std::string start = "global search";       // where the ICP stages started: global search | georeference (...)
   Quality quality;                           // figures and verdict of the final result
 
   // A point already in the target CRS (world): rigid transform, then the vertical field.
@@ -156,9 +193,26 @@ struct FusionResult {
   }
 };
 
+// The ground of a cloud by the segmentation model: 1 = ground, one value per
+// point, in the cloud's order. The fusion library runs no model; whoever has
+// one (terraseg-fuse, through infer/ground_mask.hpp) computes it.
+using GroundMask = std::vector<uint8_t>;
+using GroundModel = std::function<GroundMask(const PointCloud& cloud, const std::string& name)>;
+
+// Model ground of the two inputs for ground.source model / auto; an empty
+// mask = not computed (auto then falls back on the classical filter).
+struct ModelGround {
+  GroundMask uav, city;
+};
+
+// Whether `cloud` takes its ground from the model under `g`: source model, or
+// auto and fewer than g.min_points ground points by class.
+bool needs_model_ground(const PointCloud& cloud, const GroundConfig& g);
+
 // Runs the registration on two clouds (names are used in error messages).
 FusionResult fuse(const PointCloud& uav, const PointCloud& city, const FuseConfig& cfg,
-                  const std::string& uav_name = "uav", const std::string& city_name = "city");
+                  const std::string& uav_name = "uav", const std::string& city_name = "city",
+                  const ModelGround& model_ground = {});
 
 // The UAV cloud corrected by `r`, input order and columns kept, in the target CRS.
 PointCloud corrected_uav(const PointCloud& uav, const FusionResult& r);
@@ -173,6 +227,7 @@ struct FuseFiles {
   std::string uav, city, output, uav_out, report;
   bool strict = false;  // a verdict other than ok is an error: report written, no cloud output
   std::string heatmap;  // PNG: seam-gap heat map, rigid pipeline | after the non-rigid step
+  GroundModel ground_model;  // runs G on an input as read, when needs_model_ground(); none = no model
 };
 FusionResult fuse_files(const FuseFiles& files, const FuseConfig& cfg);
 

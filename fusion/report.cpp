@@ -41,7 +41,7 @@ Json global_json(const FusionResult& r) {
   return Json{{"ran", true},           {"yaw_deg", g.yaw_deg},   {"shift", {g.dx, g.dy, g.dz}},
               {"score_m2", g.score},   {"identity_score_m2", g.identity_score},
               {"ambiguity", g.ambiguity}, {"cell", g.cell},     {"uav_cells", g.uav_cells},
-              {"poses", g.poses}};
+              {"poses", g.poses},      {"icp_start", r.start}};
 }
 
 Json quality_json(const Quality& q) {
@@ -95,7 +95,9 @@ Json report_document(const FusionResult& r, const ReportExtras& e) {
                      {"uav_points", e.uav_points},
                      {"city_points", e.city_points},
                      {"uav_ground_points", r.uav_ground_points},
-                     {"city_ground_points_near_uav", r.city_ground_points}};
+                     {"city_ground_points_near_uav", r.city_ground_points},
+                     {"uav_ground_source", r.uav_ground_source},
+                     {"city_ground_source", r.city_ground_source}};
   o["outputs"] = Json{{"fused", e.output_path}, {"uav_out", e.uav_out_path}};
   o["target_crs"] = crs_json(r.target_crs);
   o["uav_crs"] = crs_json(r.uav_crs);
@@ -130,7 +132,8 @@ Json report_document(const FusionResult& r, const ReportExtras& e) {
                     {"city_kept_in_blend_band", e.merge.city_kept_in_blend},
                     {"uav_points", e.merge.uav_points}};
   o["apply"] = apply_json(r);
-  o["seconds"] = Json{{"read", e.seconds_read}, {"fuse", e.seconds_fuse}, {"write", e.seconds_write}};
+  o["seconds"] = Json{{"read", e.seconds_read}, {"fuse", e.seconds_fuse}, {"register", e.seconds_register},
+                      {"ground_model", e.seconds_ground_model}, {"write", e.seconds_write}};
   return o;
 }
 

@@ -294,6 +294,31 @@ TEST(SeamField, ClosesABowl) {
   EXPECT_THROW(fit_seam_field({}, Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 1), cfg), Error);
 }
 
+TEST(SeamField, QuadraticTrendCarriesTheBowlWhereThereIsNoGround) {
+  // Ground only in one corner third of the footprint (the rest: water under a
+  // bridge): the B-spline alone extrapolates the bowl linearly and ends tens of
+  // centimetres off in the far corner; with the quadratic trend it follows the bowl.
+  std::vector<FieldObservation> obs;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0, 0.01);
+  for (double x = -36; x <= 36; x += 2)
+    for (double y = -36; y <= 36; y += 2)
+      if (x + y < -20) obs.push_back({x, y, -bowl(x, y, 1.0, 50.0) + n(rng), 1.0});
+  auto worst = [&](const SeamField& f) {
+    double w = 0;
+    for (double x = -36; x <= 36; x += 1.5)
+      for (double y = -36; y <= 36; y += 1.5) w = std::max(w, std::abs(f.eval(x, y) + bowl(x, y, 1.0, 50.0)));
+    return w;
+  };
+  SeamFieldConfig cfg;
+  ASSERT_EQ(cfg.trend, "quadratic");
+  const double with_trend = worst(fit_seam_field(obs, Eigen::Vector2d(-36, -36), Eigen::Vector2d(36, 36), cfg));
+  cfg.trend = "none";
+  const double spline_only = worst(fit_seam_field(obs, Eigen::Vector2d(-36, -36), Eigen::Vector2d(36, 36), cfg));
+  EXPECT_LT(with_trend, 0.05);
+  EXPECT_GT(spline_only, 0.2);
+}
+
 TEST(Pipeline, RecoversRigidOffsetAndClosesTheSeam) {
   const Eigen::Matrix4d D = rigid(2.0, Eigen::Vector3d(3.0, -2.0, 0.8));
   Pair p = make_pair(D, 0.8);
@@ -324,6 +349,53 @@ TEST(Pipeline, RecoversRigidOffsetAndClosesTheSeam) {
   FusionResult rr = fuse(p.uav, p.city, rc);
   EXPECT_EQ(rr.stages.size(), 6u);
   EXPECT_GT(rmse_vs_truth(p, corrected_uav(p.uav, rr)), rmse_vs_truth(p, uc));
+}
+
+TEST(Pipeline, FieldTiltBecomesRigidRollAndPitch) {
+  // A 0.3 degree roll and a bowl. The field fitted to the ground alone would take
+  // the roll's vertical part and leave the roofs 5 cm sideways; moved into the
+  // rigid transform (tilt_to_rigid), the rotation undoes the roll.
+  Eigen::Matrix4d D = rigid(2.0, Eigen::Vector3d(2.0, 1.0, 0.5));
+  D.block<3, 3>(0, 0) = D.block<3, 3>(0, 0) * Eigen::AngleAxisd(0.3 * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  Pair p = make_pair(D, 0.6);
+  FuseConfig cfg = fast_config();
+  ASSERT_TRUE(cfg.tilt_to_rigid);
+  FusionResult r = fuse(p.uav, p.city, cfg);
+  const Eigen::Matrix3d E = r.transform.block<3, 3>(0, 0) * D.block<3, 3>(0, 0);  // identity when undone
+  EXPECT_LT(Eigen::AngleAxisd(E).angle() * 180 / M_PI, 0.05);
+  EXPECT_LT(rmse_vs_truth(p, corrected_uav(p.uav, r)), 0.05);
+  EXPECT_EQ(r.quality.verdict, "ok");
+}
+
+TEST(Pipeline, BridgeDeckCarriesTheFieldOverWaterWithoutGround) {
+  // Two thirds of the footprint (x > -10) has no ground in either input (water,
+  // class 9), crossed by a bridge deck (class 17, |y| < 4). The bowl there is
+  // only measurable on the deck; from the ground alone the field extrapolates.
+  Pair p = make_pair(rigid(2.0, Eigen::Vector3d(2.0, 1.0, 0.5)), 1.0);
+  auto relabel = [](const Eigen::Vector3d& q, uint8_t& c) {
+    if (c == 2 && q.x() > -10) c = std::abs(q.y()) < 4 ? 17 : 9;
+  };
+  for (size_t i = 0; i < p.truth.size(); ++i) relabel(p.truth[i], p.uav.classification[i]);
+  for (size_t i = 0; i < p.city.size(); ++i) relabel(p.city.xyz[i].cast<double>(), p.city.classification[i]);
+  auto water_rmse = [&](const FuseConfig& cfg) {
+    const PointCloud uc = corrected_uav(p.uav, fuse(p.uav, p.city, cfg));
+    double s = 0;
+    size_t n = 0;
+    for (size_t i = 0; i < p.truth.size(); ++i)
+      if (p.uav.classification[i] == 9) {
+        s += (uc.world(i) - (kWorld + p.truth[i])).squaredNorm();
+        ++n;
+      }
+    return std::sqrt(s / double(std::max<size_t>(1, n)));
+  };
+  FuseConfig cfg = fast_config();
+  ASSERT_EQ(cfg.field_stable_classes, std::vector<int>{17});
+  const double with_deck = water_rmse(cfg);
+  cfg.field_stable_classes.clear();
+  cfg.field.trend = "none";  // ground only, B-spline alone: the code before
+  const double ground_only = water_rmse(cfg);
+  EXPECT_LT(with_deck, 0.05);
+  EXPECT_GT(ground_only, 2.0 * with_deck);
 }
 
 TEST(Pipeline, GroundStepHasNoXyTranslation) {
@@ -463,8 +535,10 @@ TEST(BadPairs, CrsPROJCannotRelate) {
 TEST(BadPairs, NoGroundFound) {
   Pair p = make_pair(rigid(0, Eigen::Vector3d(0, 0, 0)), 0.0);
   std::fill(p.uav.classification.begin(), p.uav.classification.end(), uint8_t(1));
+  FuseConfig cfg = fast_config();
+  cfg.ground.source = "classification";
   try {
-    fuse(p.uav, p.city, fast_config(), "uav.las", "city.las");
+    fuse(p.uav, p.city, cfg, "uav.las", "city.las");
     FAIL();
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("no ground found"), std::string::npos) << e.what();
@@ -472,19 +546,63 @@ TEST(BadPairs, NoGroundFound) {
   }
   p.city.classification.clear();
   std::fill(p.uav.classification.begin(), p.uav.classification.end(), uint8_t(2));
-  EXPECT_THROW(fuse(p.uav, p.city, fast_config(), "uav.las", "city.las"), Error);
+  EXPECT_THROW(fuse(p.uav, p.city, cfg, "uav.las", "city.las"), Error);
 }
 
 TEST(Pipeline, GroundFromTheClassicalFilter) {
-  // No classification on the UAV: source auto falls back to the ground filter.
+  // No classification on the UAV and no model ground handed in: source auto falls back to the ground filter.
   Pair p = make_pair(rigid(1.0, Eigen::Vector3d(1.5, -1, 0.4)), 0.5);
   p.uav.classification.clear();
   FuseConfig cfg = fast_config();
+  cfg.ground.source = "classification";
   EXPECT_THROW(fuse(p.uav, p.city, cfg), Error);
   cfg.ground.source = "auto";
   FusionResult r = fuse(p.uav, p.city, cfg);
+  EXPECT_EQ(r.uav_ground_source, "filter");
+  EXPECT_EQ(r.city_ground_source, "classification");
   EXPECT_LT(r.stages.back().seam.p95, 0.10);
   EXPECT_LT(rmse_vs_truth(p, corrected_uav(p.uav, r)), 0.08);
+}
+
+TEST(Pipeline, GroundFromTheModelMask) {
+  // The model's ground, handed in as a mask, replaces the classes: with the
+  // truth's ground as the mask the result is the by-class result.
+  Pair p = make_pair(rigid(1.0, Eigen::Vector3d(1.5, -1, 0.4)), 0.5);
+  FuseConfig cfg = fast_config();
+  cfg.ground.source = "classification";
+  const FusionResult by_class = fuse(p.uav, p.city, cfg);
+  ModelGround mg;
+  for (uint8_t c : p.uav.classification) mg.uav.push_back(c == 2);
+  for (uint8_t c : p.city.classification) mg.city.push_back(c == 2);
+  cfg.ground.source = "model";
+  const FusionResult by_model = fuse(p.uav, p.city, cfg, "uav", "city", mg);
+  EXPECT_EQ(by_model.uav_ground_source, "model");
+  EXPECT_EQ(by_model.city_ground_source, "model");
+  EXPECT_EQ(by_model.uav_ground_points, by_class.uav_ground_points);
+  EXPECT_LT((by_model.transform - by_class.transform).cwiseAbs().maxCoeff(), 1e-9);
+
+  // auto: the classes where an input has them, else the model.
+  EXPECT_FALSE(needs_model_ground(p.uav, GroundConfig{}));
+  PointCloud unclassified = p.uav;
+  unclassified.classification.clear();
+  EXPECT_TRUE(needs_model_ground(unclassified, GroundConfig{}));
+  cfg.ground.source = "auto";
+  const FusionResult by_auto = fuse(unclassified, p.city, cfg, "uav", "city", ModelGround{mg.uav, {}});
+  EXPECT_EQ(by_auto.uav_ground_source, "model");
+  EXPECT_EQ(by_auto.city_ground_source, "classification");
+  EXPECT_LT(rmse_vs_truth(p, corrected_uav(unclassified, by_auto)), 0.08);
+
+  // model without a mask, or with one of the wrong size: errors naming the input.
+  cfg.ground.source = "model";
+  try {
+    fuse(p.uav, p.city, cfg, "uav.las", "city.las");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("uav.las: ground.source: model needs"), std::string::npos) << e.what();
+  }
+  ModelGround short_mask = mg;
+  short_mask.city.pop_back();
+  EXPECT_THROW(fuse(p.uav, p.city, cfg, "uav.las", "city.las", short_mask), Error);
 }
 
 TEST(Pipeline, UavWithoutCrsUsesOffsets) {
@@ -559,6 +677,35 @@ TEST(Cli, FusesFilesAndReportsEveryStage) {
   EXPECT_NE(h.out.find("band_width"), std::string::npos);
 }
 
+TEST(Cli, UnclassifiedUavGetsItsGroundFromTheModel) {
+  // ground.source auto (the default): the UAV file has no classes, so
+  // terraseg-fuse runs G of the checkpoint on it; the city keeps its classes.
+  test::TempDir dir;
+  Pair p = make_pair(rigid(1.5, Eigen::Vector3d(2, -1, 0.5)), 0.5);
+  p.uav.classification.clear();
+  write_cloud(p.uav, dir.file("uav.las"));
+  write_cloud(p.city, dir.file("city.las"));
+  const std::string ckpt = test::source_dir() + "/models/default";
+  test::RunResult r = test::run_binary(
+      "terraseg-fuse", {"--quiet", "--uav", dir.file("uav.las"), "--city", dir.file("city.las"), "--output",
+                        dir.file("fused.las"), "--uav-out", dir.file("uav_out.las"), "--report", dir.file("r.json"),
+                        "--checkpoint", ckpt, "--set", "voxel=0.8"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ifstream is(dir.file("r.json"));
+  std::string js((std::istreambuf_iterator<char>(is)), std::istreambuf_iterator<char>());
+  EXPECT_NE(js.find("\"uav_ground_source\": \"model\""), std::string::npos) << js.substr(0, 600);
+  EXPECT_NE(js.find("\"city_ground_source\": \"classification\""), std::string::npos);
+  EXPECT_LT(rmse_vs_truth(p, read_cloud(dir.file("uav_out.las"))), 0.08);
+  // A checkpoint that is not one: one line naming it, no output.
+  test::RunResult b = test::run_binary(
+      "terraseg-fuse", {"--quiet", "--uav", dir.file("uav.las"), "--city", dir.file("city.las"), "--output",
+                        dir.file("bad.las"), "--checkpoint", dir.file("nowhere"), "--set", "voxel=0.8"});
+  EXPECT_NE(b.exit_code, 0);
+  EXPECT_NE(b.err.find("nowhere"), std::string::npos) << b.err;
+  EXPECT_NE(b.err.find("no model.yaml"), std::string::npos) << b.err;
+  EXPECT_FALSE(std::ifstream(dir.file("bad.las")).good());
+}
+
 TEST(RealData, MontpellierBowlAndOffsetAreRecovered) {
   TERRASEG_REQUIRE_REAL_DATA();
   // The benchmark setup in memory: 6 tiles, 70 x 50 m UAV crop (2 cm noise, bowl 1 m,
@@ -603,6 +750,42 @@ TEST(RealData, MontpellierBowlAndOffsetAreRecovered) {
   EXPECT_LT(r.stages.back().seam.p95, 0.10);
   EXPECT_GT(stage(r, "after_ground").seam.p95, 0.2);  // the rigid pipeline leaves the bowl's seam open
   EXPECT_EQ(r.quality.verdict, "ok");
+}
+
+TEST(RealData, TorontoAmbiguousSearchIsNeverOk) {
+  TERRASEG_REQUIRE_REAL_DATA();
+  // The Toronto control of fusion_bench.sh: a 250 x 250 m crop of the 2023
+  // capture, undistorted, against the 2015 capture of the same flat park. The
+  // global search has no distinct peak there and picks a pose ~30 m off.
+  PointCloud y2023 = read_cloud(test::real_file("toronto/ttp_2023.las"));
+  PointCloud city = read_cloud(test::real_file("toronto/ttp_2015.las"));
+  std::vector<size_t> idx;
+  for (size_t i = 0; i < y2023.size(); ++i) {
+    const Eigen::Vector3d w = y2023.world(i);
+    if (std::abs(w.x() - 634250) <= 125 && std::abs(w.y() - 4831665) <= 125) idx.push_back(i);
+  }
+  PointCloud uav = y2023.subset(idx);
+  auto xy_error = [&](const FusionResult& r) {
+    const PointCloud uc = corrected_uav(uav, r);
+    double s = 0;
+    for (size_t i = 0; i < uc.size(); ++i) s += (uc.world(i) - uav.world(i)).head<2>().squaredNorm();
+    return std::sqrt(s / double(uc.size()));
+  };
+  FuseConfig cfg;
+  cfg.ambiguous_retry = false;  // the search's pose alone: wrong, and told
+  FusionResult searched = fuse(uav, city, cfg);
+  ASSERT_TRUE(searched.has_global);
+  EXPECT_GT(searched.global.ambiguity, cfg.quality.ambiguity_ok);
+  EXPECT_GT(xy_error(searched), 10.0);
+  EXPECT_NE(searched.quality.verdict, "ok");
+  cfg.ambiguous_retry = true;  // default: the georeferenced start fits better and is kept, still not ok
+  FusionResult kept = fuse(uav, city, cfg);
+  EXPECT_EQ(kept.start, "georeference (global search ambiguous)");
+  EXPECT_LT(xy_error(kept), 2.0);  // the two epochs themselves disagree by about a metre
+  EXPECT_NE(kept.quality.verdict, "ok");
+  bool ambiguity_reason = false;
+  for (const auto& why : kept.quality.reasons) ambiguity_reason |= why.find("global_ambiguity") != std::string::npos;
+  EXPECT_TRUE(ambiguity_reason);
 }
 
 TEST(Pipeline, ReprojectsUavFromAnotherCrs) {
