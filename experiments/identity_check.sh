@@ -67,6 +67,7 @@ if [ "$QUICK" != quick ]; then
   M=$R/montpellier
   for side in old new; do
     bin=$OLD; [ $side = new ] && bin=$NEW
+    mkdir -p "$OUT/$side/fusion"
     "$bin/terraseg-bench-fusion" run --uav-source "$M"/*.las --out "$OUT/$side/fusion" \
       --crop-center 770575 6277550 --crop-size 70 50 --offset 5 5 1 --yaw 3 --bowl 1.0 \
       --uav-noise 0.02 --city-density 1 --city-noise 0.05 --seed 1 > "$OUT/$side/fusion.log" 2>&1 \
