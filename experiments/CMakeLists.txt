@@ -3,7 +3,7 @@
 # links no LibTorch: experiments/link_check.sh checks it). Every benchmark
 # is listed here.
 set(_bench_deps_features terraseg_label)
-set(_bench_deps_fusion terraseg_fusion terraseg_infer)  # sweep --ground-model runs G
+set(_bench_deps_fusion terraseg_fusion)
 set(_bench_deps_infer terraseg_infer terraseg_label terraseg_tiles)
 set(_bench_deps_io terraseg_io)
 set(_bench_deps_laz terraseg_io)

@@ -25,7 +25,6 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
-#include <memory>
 #include <random>
 #include <sstream>
 #include <string>
@@ -39,7 +38,8 @@
 #include "fusion/icp.hpp"
 #include "fusion/pipeline.hpp"
 #include "fusion/report.hpp"
-#include "infer/ground_mask.hpp"
+#include "data/core/subprocess.hpp"
+#include "fusion/ground_model.hpp"
 
 using namespace terraseg;
 using namespace terraseg::fusion;
@@ -379,7 +379,7 @@ GenOptions random_case(const PointCloud& src, double density, std::mt19937_64& r
 }
 
 // segmenter: the model's ground of both inputs (ground.source model), else the files' classes.
-void run_case(SweepCase& c, const PointCloud& src, const FuseConfig& cfg, ModelGroundSegmenter* segmenter) {
+void run_case(SweepCase& c, const PointCloud& src, const FuseConfig& cfg, const GroundModel& segmenter) {
   Case k = make_case(src, nullptr, c.gen);
   c.floor_p95 = seam_of(k.truth, k.city, cfg).p95;
   auto t0 = Clock::now();
@@ -387,8 +387,8 @@ void run_case(SweepCase& c, const PointCloud& src, const FuseConfig& cfg, ModelG
     FuseConfig use = cfg;
     ModelGround mg;
     if (segmenter) {
-      mg.uav = (*segmenter)(k.uav, "case " + std::to_string(c.id) + " uav");
-      mg.city = (*segmenter)(k.city, "case " + std::to_string(c.id) + " city");
+      mg.uav = segmenter(k.uav, "case " + std::to_string(c.id) + " uav");
+      mg.city = segmenter(k.city, "case " + std::to_string(c.id) + " city");
       c.ground_f1_uav = ground_f1(mg.uav, k.uav);
       c.ground_f1_city = ground_f1(mg.city, k.city);
       c.seconds_model = since(t0);
@@ -513,7 +513,7 @@ void print_sweep(const std::vector<SweepCase>& cases, double rmse_ok, double sea
                 quantile(f1u, 0.5), quantile(f1u, 0.0), quantile(f1c, 0.5), quantile(f1c, 0.0), quantile(secm, 0.5));
 }
 
-void sweep(const std::string& data, int n, uint64_t seed, const FuseConfig& cfg, int only, ModelGroundSegmenter* segmenter) {
+void sweep(const std::string& data, int n, uint64_t seed, const FuseConfig& cfg, int only, const GroundModel& segmenter) {
   std::mt19937_64 rng(seed);
   const auto& sources = sweep_sources();
   std::vector<SweepCase> cases;
@@ -613,9 +613,9 @@ int main(int argc, char** argv) {
       for (const auto& kv : sweep_sets) config::apply(cfg, config::override_node(kv), "--set " + kv);
       config::validate(cfg, "sweep --set");
       log::set_quiet(true);
-      std::unique_ptr<ModelGroundSegmenter> segmenter;
-      if (!ground_model.empty()) segmenter = std::make_unique<ModelGroundSegmenter>(ground_model);
-      sweep(data, n_cases, sweep_seed, cfg, only, segmenter.get());
+      GroundModel segmenter;  // none: the files' classes
+      if (!ground_model.empty()) segmenter = infer_ground_model(sibling_binary("terraseg-infer"), ground_model);
+      sweep(data, n_cases, sweep_seed, cfg, only, segmenter);
     } else if (gen->parsed()) {
       generate(g);
     } else if (ev->parsed()) {

@@ -194,8 +194,8 @@ struct FusionResult {
 };
 
 // The ground of a cloud by the segmentation model: 1 = ground, one value per
-// point, in the cloud's order. The fusion library runs no model; whoever has
-// one (terraseg-fuse, through infer/ground_mask.hpp) computes it.
+// point, in the cloud's order. The fusion library runs no model: the caller
+// computes it (terraseg-fuse asks terraseg-infer, fusion/ground_model.hpp).
 using GroundMask = std::vector<uint8_t>;
 using GroundModel = std::function<GroundMask(const PointCloud& cloud, const std::string& name)>;
 

@@ -54,8 +54,6 @@ THIRD_PARTY = {
     "fusion": ["Eigen/", "pcl/", "proj.h", "proj_experimental.h", "png.h", "yaml-cpp/", "nanoflann.hpp", "omp.h", "nlohmann/"],
 }
 MAIN_EXTRA = ["data/cli/", "data/mesh/mesh_sample.hpp"]
-# binaries of a layer that also run the segmentation model (terraseg-fuse: ground of unclassified inputs)
-MAIN_EXTRA_OF = {"fusion": ["infer/ground_mask.hpp"]}
 MAIN_THIRD_PARTY = ["CLI/"]
 LIB_DIRS = ["data", "model", "train", "infer", "fusion"]
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]')
@@ -73,7 +71,7 @@ def layer_of(rel):
 def standard(h):
     """C++ / C / POSIX standard headers: no '/', or sys/..., no extension or .h of libc."""
     return "/" not in h and "." not in h or h.startswith("sys/") or h in {
-        "unistd.h", "glob.h", "fcntl.h", "errno.h", "dirent.h", "signal.h", "time.h", "stdio.h", "stdlib.h", "string.h"}
+        "unistd.h", "glob.h", "fcntl.h", "spawn.h", "errno.h", "dirent.h", "signal.h", "time.h", "stdio.h", "stdlib.h", "string.h"}
 
 
 def check(root):
@@ -91,7 +89,7 @@ def check(root):
                     continue
                 is_main = "/cli/" in rel or f.endswith("_main.cpp")
                 own = "data/geom/" if layer == "data/raster" else layer + "/"
-                ok = [own] + ALLOWED[layer] + (MAIN_EXTRA + MAIN_EXTRA_OF.get(layer, []) if is_main else [])
+                ok = [own] + ALLOWED[layer] + (MAIN_EXTRA if is_main else [])
                 ok_tp = THIRD_PARTY[layer] + (MAIN_THIRD_PARTY if is_main else [])
                 if layer == "data/raster":
                     ok = ["data/geom/raster.hpp"]

@@ -6,7 +6,6 @@
 // merges them (one source per place) and writes the fused cloud, the
 // corrected UAV cloud and a JSON report. Inputs without ground classes get
 // their ground from the segmentation model (ground.source: auto / model).
-#include <memory>
 #include <string>
 
 #include "data/core/output_paths.hpp"
@@ -15,7 +14,8 @@
 #include "data/io/io.hpp"
 #include "fusion/pipeline.hpp"
 #include "data/mesh/mesh_sample.hpp"
-#include "infer/ground_mask.hpp"
+#include "data/core/subprocess.hpp"
+#include "fusion/ground_model.hpp"
 
 using namespace terraseg;
 
@@ -56,9 +56,8 @@ int main(int argc, char** argv) {
     };
     check_out(f.output, "--output");
     check_out(f.uav_out, "--uav-out");
-    // The checkpoint is loaded only if an input needs the model's ground.
-    auto segmenter = std::make_shared<ModelGroundSegmenter>(checkpoint.empty() ? default_checkpoint(argv[0]) : checkpoint);
-    f.ground_model = [segmenter](const PointCloud& c, const std::string& name) { return (*segmenter)(c, name); };
+    // terraseg-infer runs only if an input needs the model's ground.
+    f.ground_model = fusion::infer_ground_model(sibling_binary("terraseg-infer"), checkpoint);
     fusion::fuse_files(f, cfg);
     return 0;
   });
