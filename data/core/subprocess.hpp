@@ -13,8 +13,17 @@ struct ProcessResult {
   std::string err;     // what it wrote on stderr
 };
 
-// Runs `program` (a path) with `args`; its stderr goes through `stderr_file`
-// (created, then read back). Throws terraseg::Error when it cannot start.
+// Starts `program` (a path) with `args` and returns at once: stdout to
+// /dev/null, stderr to `stderr_file` (created). `env`: its whole environment
+// ("KEY=VALUE" entries); null = this process's. Returns the process id;
+// throws terraseg::Error when it cannot start.
+int start_process(const std::string& program, const std::vector<std::string>& args, const std::string& stderr_file,
+                  const std::vector<std::string>* env = nullptr);
+
+// Waits for a started process; returns its exit status (128 + N when killed by signal N).
+int wait_process(int pid, const std::string& program);
+
+// start_process + wait_process, with the stderr file read back.
 ProcessResult run_process(const std::string& program, const std::vector<std::string>& args,
                           const std::string& stderr_file);
 

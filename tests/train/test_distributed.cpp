@@ -13,7 +13,6 @@
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -24,6 +23,8 @@
 #include <sstream>
 #include <thread>
 
+#include "data/core/error.hpp"
+#include "data/core/subprocess.hpp"
 #include "data/tiles/tiles_h5.hpp"
 #include "synth_tiles.hpp"
 #include "test_support.hpp"
@@ -52,11 +53,6 @@ int free_port() {
 // Starts terraseg-train with extra environment entries; returns its pid.
 pid_t spawn_train(const std::vector<std::string>& args, const std::vector<std::string>& env_extra,
                   const std::string& log) {
-  std::vector<std::string> argv_s{test::bin_dir() + "/terraseg-train"};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
   std::vector<std::string> env_s;
   for (char** e = environ; *e; ++e) {
     std::string kv = *e;
@@ -66,17 +62,11 @@ pid_t spawn_train(const std::vector<std::string>& args, const std::vector<std::s
     if (!ours) env_s.push_back(kv);
   }
   env_s.insert(env_s.end(), env_extra.begin(), env_extra.end());
-  std::vector<char*> envp;
-  for (auto& e : env_s) envp.push_back(e.data());
-  envp.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 2, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-  pid_t pid = -1;
-  if (posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), envp.data()) != 0) pid = -1;
-  posix_spawn_file_actions_destroy(&fa);
-  return pid;
+  try {
+    return pid_t(terraseg::start_process(test::bin_dir() + "/terraseg-train", args, log, &env_s));
+  } catch (const terraseg::Error&) {
+    return -1;
+  }
 }
 
 // Waits for all pids (exit codes, in order); kills the remaining ones by pid after `limit_s`.
