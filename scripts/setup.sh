@@ -5,6 +5,9 @@ set -euo pipefail
 PKGS=(
   build-essential cmake pkg-config ccache git python3 time bc
   libtorch-dev libeigen3-dev libpcl-dev libhdf5-dev hdf5-tools libyaml-cpp-dev
+  # OpenBLAS (OpenMP build) as the system libblas.so.3 that Debian's LibTorch calls:
+  # the reference BLAS's sgemm was 23% of inference time (experiments/RESULTS.md, "Speed")
+  libopenblas0-openmp
   libgtest-dev libgmock-dev libproj-dev proj-data libassimp-dev libtinygltf-dev libdraco-dev
   libnanoflann-dev libcli11-dev libpng-dev zlib1g-dev nlohmann-json3-dev libgloo-dev
   slurm-wlm munge
