@@ -34,6 +34,7 @@
 #include "data/core/error.hpp"
 #include "data/core/log.hpp"
 #include "data/io/io.hpp"
+#include "data/label/metrics.hpp"
 #include "fusion/ground_border.hpp"
 #include "fusion/icp.hpp"
 #include "fusion/pipeline.hpp"
@@ -333,14 +334,10 @@ struct SweepCase {
 
 // F1 of a ground mask against the cloud's own ground class (2).
 double ground_f1(const GroundMask& mask, const PointCloud& c) {
-  size_t tp = 0, fp = 0, fn = 0;
-  for (size_t i = 0; i < mask.size(); ++i) {
-    const bool truth = c.has_classification() && c.classification[i] == 2;
-    tp += mask[i] && truth;
-    fp += mask[i] && !truth;
-    fn += !mask[i] && truth;
-  }
-  return tp ? 2.0 * double(tp) / double(2 * tp + fp + fn) : 0.0;
+  ConfusionMatrix cm(2, {"other", "ground"});
+  for (size_t i = 0; i < mask.size(); ++i)
+    cm.add(c.has_classification() && c.classification[i] == 2 ? 1 : 0, mask[i] ? 1 : 0);
+  return compute_metrics(cm).per_class[1].f1;
 }
 
 // xy RMSE of the UAV moved by the rigid world transform T against the truth (every 7th point).

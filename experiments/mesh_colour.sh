@@ -74,9 +74,7 @@ cat "$run/log.csv"
 wf1() { awk '/^val_weighted_f1:/ {print $2}' "$1/model.yaml"; }
 echo "best: $run/best (epoch $(awk '/^epoch:/ {print $2}' "$run/best/model.yaml"), validation weighted F1 $(wf1 "$run/best"))"
 if [[ "${INSTALL:-0}" == 1 ]]; then
-  rm -rf models/colour.tmp && mkdir -p models/colour.tmp
-  cp "$run/best/model.yaml" "$run/best/ground.pt" "$run/best/split.pt" models/colour.tmp/
-  rm -rf models/colour && mv models/colour.tmp models/colour
-  echo "installed $run/best as models/colour"
+  . experiments/install_checkpoint.sh
+  install_checkpoint "$run/best" colour
 fi
 echo "total: $(( $(date +%s) - t0 )) s"

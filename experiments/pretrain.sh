@@ -78,9 +78,6 @@ echo "log: $OUT/run/log.csv  curves: $OUT/run/curves.png"
 # (25 of 48) generalised badly to 0.3 pts/m^2 (experiments/RESULTS.md, ## Pre-training). SHIP=best
 # installs the best epoch instead.
 if [[ "${INSTALL:-0}" == 1 ]]; then
-  src="$OUT/run/${SHIP:-last}"
-  rm -rf models/default.tmp && mkdir -p models/default.tmp
-  cp "$src/model.yaml" "$src/ground.pt" "$src/split.pt" models/default.tmp/
-  rm -rf models/default && mv models/default.tmp models/default
-  echo "installed $src as models/default"
+  . experiments/install_checkpoint.sh
+  install_checkpoint "$OUT/run/${SHIP:-last}" default
 fi

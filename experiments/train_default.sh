@@ -15,9 +15,6 @@ OUT=${1:-experiments/out/cross_region}
 EPOCHS=${EPOCHS:-48} TILES=${TILES:-240} FOLDS=all STEPS="prepare train" \
   bash experiments/cross_region.sh "$OUT"
 if [[ "${INSTALL:-0}" == 1 ]]; then
-  src="$OUT/foldall/run/last"
-  rm -rf models/default.tmp && mkdir -p models/default.tmp
-  cp "$src/model.yaml" "$src/ground.pt" "$src/split.pt" models/default.tmp/
-  rm -rf models/default && mv models/default.tmp models/default
-  echo "installed $src as models/default"
+  . experiments/install_checkpoint.sh
+  install_checkpoint "$OUT/foldall/run/last" default
 fi

@@ -60,10 +60,16 @@ void bbox2(const std::vector<Eigen::Vector3d>& p, Eigen::Vector2d& lo, Eigen::Ve
   }
 }
 
+// true for each ASPRS code listed.
+std::array<bool, 256> class_lookup(const std::vector<int>& codes) {
+  std::array<bool, 256> lut{};
+  for (int k : codes) lut[size_t(k)] = true;
+  return lut;
+}
+
 size_t count_ground_by_class(const PointCloud& c, const GroundConfig& g) {
   if (!c.has_classification()) return 0;
-  std::array<bool, 256> lut{};
-  for (int k : g.classes) lut[size_t(k)] = true;
+  const std::array<bool, 256> lut = class_lookup(g.classes);
   size_t n = 0;
   for (size_t i = 0; i < c.size(); ++i) n += lut[c.classification[i]];
   return n;
@@ -73,8 +79,7 @@ std::vector<size_t> ground_by_class(const PointCloud& c, const GroundConfig& g, 
   if (!c.has_classification())
     throw Error(name, "no ground found: the cloud has no classification (ground.source: classification needs ASPRS class " +
                           std::to_string(g.classes.empty() ? 2 : g.classes[0]) + "; use ground.source: model, filter or auto)");
-  std::array<bool, 256> lut{};
-  for (int k : g.classes) lut[size_t(k)] = true;
+  const std::array<bool, 256> lut = class_lookup(g.classes);
   std::vector<size_t> idx;
   for (size_t i = 0; i < c.size(); ++i)
     if (lut[c.classification[i]]) idx.push_back(i);
@@ -286,8 +291,7 @@ std::vector<Eigen::Vector3d> near_uav(const Work& w, const std::vector<Eigen::Ve
 void select_stable(const PointCloud& uav, const PointCloud& city, double near, Work& w) {
   const FuseConfig& cfg = w.cfg;
   if (cfg.field_stable_classes.empty() || !uav.has_classification() || !city.has_classification()) return;
-  std::array<bool, 256> lut{};
-  for (int k : cfg.field_stable_classes) lut[size_t(k)] = true;
+  const std::array<bool, 256> lut = class_lookup(cfg.field_stable_classes);
   std::vector<Eigen::Vector3d> u, c;
   for (size_t i = 0; i < uav.size(); ++i)
     if (lut[uav.classification[i]]) u.push_back(w.U[i]);

@@ -1,5 +1,7 @@
 #include "infer/runner.hpp"
 
+#include "data/core/subprocess.hpp"
+
 #include <malloc.h>
 #include <omp.h>
 #include <unistd.h>
@@ -96,9 +98,9 @@ std::string default_checkpoint(const std::string& argv0) {
   std::vector<std::string> cands;
   if (const char* env = std::getenv("TERRASEG_MODELS")) cands.push_back((fs::path(env) / "default").string());
   std::error_code ec;
-  fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (ec || exe.empty()) exe = fs::absolute(argv0, ec);
-  if (!exe.empty()) cands.push_back((exe.parent_path() / ".." / ".." / "models" / "default").lexically_normal().string());
+  fs::path dir = running_binary_folder();
+  if (dir.empty()) dir = fs::absolute(argv0, ec).parent_path();
+  if (!dir.empty()) cands.push_back((dir / ".." / ".." / "models" / "default").lexically_normal().string());
   cands.push_back("models/default");
   for (const auto& c : cands)
     if (fs::exists(fs::path(c) / "model.yaml", ec)) return c;

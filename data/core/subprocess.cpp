@@ -56,11 +56,16 @@ ProcessResult run_process(const std::string& program, const std::vector<std::str
   return r;
 }
 
-std::string sibling_binary(const std::string& name) {
+std::string running_binary_folder() {
   std::error_code ec;
   const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (ec) throw Error("/proc/self/exe", "cannot find the running binary's folder: " + ec.message());
-  return (self.parent_path() / name).string();
+  return ec ? std::string() : self.parent_path().string();
+}
+
+std::string sibling_binary(const std::string& name) {
+  const std::string dir = running_binary_folder();
+  if (dir.empty()) throw Error("/proc/self/exe", "cannot find the running binary's folder");
+  return (std::filesystem::path(dir) / name).string();
 }
 
 }  // namespace terraseg

@@ -27,8 +27,11 @@ int wait_process(int pid, const std::string& program);
 ProcessResult run_process(const std::string& program, const std::vector<std::string>& args,
                           const std::string& stderr_file);
 
-// The path of a terraseg binary installed beside the running one
-// (/proc/self/exe's folder), e.g. sibling_binary("terraseg-infer").
+// The folder of the running binary (/proc/self/exe); "" when it cannot be read.
+std::string running_binary_folder();
+
+// The path of a terraseg binary installed beside the running one, e.g.
+// sibling_binary("terraseg-infer"); throws when the folder cannot be read.
 std::string sibling_binary(const std::string& name);
 
 }  // namespace terraseg
