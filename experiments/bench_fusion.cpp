@@ -25,6 +25,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <random>
 #include <sstream>
 #include <string>
@@ -421,6 +422,28 @@ void run_case(SweepCase& c, const PointCloud& src, const FuseConfig& cfg, const 
       }
       std::fprintf(stderr, "debug: mean error %.3f %.3f %.3f m, yaw error %.4f deg\n", m.x(), m.y(), m.z(),
                    num / den * 180 / M_PI);
+      // z error by class of the truth (where the field is wrong: ground, water, decks, roofs).
+      std::map<int, std::pair<double, size_t>> zc;
+      for (size_t i = 0; i < uc.size() && k.truth.has_classification(); ++i) {
+        const double dz = uc.world(i).z() - k.truth.world(i).z();
+        auto& a = zc[k.truth.classification[i]];
+        a.first += dz * dz;
+        ++a.second;
+      }
+      double eb = 0, ei = 0;
+      size_t nb = 0, ni = 0;
+      const double hx = 0.5 * c.gen.crop_size[0], hy = 0.5 * c.gen.crop_size[1];
+      for (size_t i = 0; i < uc.size(); ++i) {
+        const Eigen::Vector3d t = k.truth.world(i);
+        const double dz = uc.world(i).z() - t.z();
+        const double edge = std::min(hx - std::abs(t.x() - k.centre.x()), hy - std::abs(t.y() - k.centre.y()));
+        (edge < 5.0 ? eb : ei) += dz * dz;
+        ++(edge < 5.0 ? nb : ni);
+      }
+      std::fprintf(stderr, "debug: z rmse within 5 m of the crop edge %.4f m (%zu points), inside %.4f m\n",
+                   std::sqrt(eb / double(std::max<size_t>(1, nb))), nb, std::sqrt(ei / double(std::max<size_t>(1, ni))));
+      for (const auto& [cls, a] : zc)
+        std::fprintf(stderr, "debug: class %3d: %7zu points, z rmse %.4f m\n", cls, a.second, std::sqrt(a.first / double(a.second)));
       for (const auto& rec : r.stages)
         std::fprintf(stderr, "debug: stage %-15s its %3d conv %d fit %.3f rmse %.3f %.3f s %s\n", rec.name.c_str(),
                      rec.icp.iterations, int(rec.icp.converged), rec.icp.fitness, rec.icp.rmse, rec.seconds, rec.note.c_str());

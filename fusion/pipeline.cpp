@@ -627,7 +627,7 @@ void nonrigid_step(Work& w) {
   std::ostringstream note;
   note.setf(std::ios::fixed);
   note.precision(3);
-  note << "B-spline field, spacing " << f.spacing << " m, " << f.observations << " observations, " << f.outliers
+  note << "B-spline field, spacing " << f.spacing << " m, smoothness " << f.smoothness << ", " << f.observations << " observations, " << f.outliers
        << " outliers, dz in [" << f.min_dz << ", " << f.max_dz << "] m";
   s.note = note.str();
   w.r.stages.push_back(s);

@@ -120,6 +120,7 @@ Json report_document(const FusionResult& r, const ReportExtras& e) {
   o["final_transform"] = mat(r.transform);
   const FieldFitStats& f = r.field_stats;
   o["field"] = Json{{"present", !r.field.empty()},   {"spacing", f.spacing},   {"grid", {f.grid_x, f.grid_y}},
+                    {"smoothness", f.smoothness},
                     {"observations", f.observations}, {"outliers", f.outliers}, {"rms_residual", f.rms_residual},
                     {"min_dz", f.min_dz},             {"max_dz", f.max_dz}};
   o["quality"] = quality_json(r.quality);

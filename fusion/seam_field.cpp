@@ -88,8 +88,9 @@ Stencils observation_stencils(const std::vector<FieldObservation>& obs, const Se
 }
 
 // Thin-plate energy on the control net (cols x rows): second differences in
-// x, y and mixed, as D^T D scaled by smoothness / number of terms.
-Eigen::SparseMatrix<double> bending_energy(int cols, int rows_net, double smoothness) {
+// x, y and mixed, as D^T D divided by the number of terms (times the
+// smoothness at the solve).
+Eigen::SparseMatrix<double> bending_energy(int cols, int rows_net) {
   std::vector<Eigen::Triplet<double>> reg;
   int rows = 0;
   auto id = [&](int i, int j) { return j * cols + i; };
@@ -119,7 +120,7 @@ Eigen::SparseMatrix<double> bending_energy(int cols, int rows_net, double smooth
   Eigen::SparseMatrix<double> D(rows, cols * rows_net);
   D.setFromTriplets(reg.begin(), reg.end());
   Eigen::SparseMatrix<double> DtD = Eigen::SparseMatrix<double>(D.transpose()) * D;
-  DtD *= smoothness / std::max(1, rows);
+  DtD *= 1.0 / std::max(1, rows);
   return DtD;
 }
 
@@ -150,30 +151,38 @@ void hold_unsupported(Eigen::SparseMatrix<double>& N) {
   N += H;
 }
 
-// One weighted least-squares solve (observation weight x robust weight,
-// normalised, plus the bending energy) into the field's coefficients;
-// false when no observation has weight left.
-bool solve_weighted(const std::vector<FieldObservation>& obs, const Stencils& st, const std::vector<double>& robust,
-                    const Eigen::SparseMatrix<double>& DtD, bool pin_unsupported, SeamField& field) {
-  const int n = int(DtD.rows());
+// The data term of the observations k with use(k) (observation weight x robust
+// weight, normalised to sum 1): normal matrix and right-hand side; false when
+// none has weight left.
+template <class Use>
+bool data_normals(const std::vector<FieldObservation>& obs, const Stencils& st, const std::vector<double>& robust,
+                  int n, Use use, Eigen::SparseMatrix<double>& N, Eigen::VectorXd& rhs) {
   double wsum = 0;
-  for (size_t k = 0; k < obs.size(); ++k) wsum += obs[k].weight * robust[k];
+  for (size_t k = 0; k < obs.size(); ++k)
+    if (use(k)) wsum += obs[k].weight * robust[k];
   if (wsum <= 0) return false;
   std::vector<Eigen::Triplet<double>> trip;
   trip.reserve(obs.size() * 256);
-  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n);
+  rhs = Eigen::VectorXd::Zero(n);
   for (size_t k = 0; k < obs.size(); ++k) {
-    double w = obs[k].weight * robust[k] / wsum;
-    if (w <= 0) continue;
+    const double w = obs[k].weight * robust[k] / wsum;
+    if (w <= 0 || !use(k)) continue;
     for (int a = 0; a < 16; ++a) {
       rhs[st.idx[k][a]] += w * st.wt[k][a] * obs[k].value;
       for (int b = 0; b < 16; ++b) trip.emplace_back(st.idx[k][a], st.idx[k][b], w * st.wt[k][a] * st.wt[k][b]);
     }
   }
-  Eigen::SparseMatrix<double> N(n, n);
+  N = Eigen::SparseMatrix<double>(n, n);
   N.setFromTriplets(trip.begin(), trip.end());
+  return true;
+}
+
+// Control coefficients from the data normals plus smoothness x the bending energy.
+Eigen::VectorXd solve_normals(Eigen::SparseMatrix<double> N, const Eigen::VectorXd& rhs,
+                              const Eigen::SparseMatrix<double>& DtD, double smoothness, bool pin_unsupported) {
+  const int n = int(N.rows());
   if (pin_unsupported) hold_unsupported(N);
-  N += DtD;
+  N += smoothness * DtD;
   // A tiny ridge keeps control points that no observation and no bending term pins down at 0.
   double tr = 0;
   for (int i = 0; i < n; ++i) tr += N.coeff(i, i);
@@ -182,9 +191,75 @@ bool solve_weighted(const std::vector<FieldObservation>& obs, const Stencils& st
   N += I * (1e-9 * tr / n + 1e-15);
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(N);
   if (solver.info() != Eigen::Success) throw Error("seam field", "the field's normal equations could not be factorised");
-  Eigen::VectorXd c = solver.solve(rhs);
+  return solver.solve(rhs);
+}
+
+// One weighted least-squares solve (observation weight x robust weight,
+// normalised, plus the bending energy) into the field's coefficients;
+// false when no observation has weight left.
+bool solve_weighted(const std::vector<FieldObservation>& obs, const Stencils& st, const std::vector<double>& robust,
+                    const Eigen::SparseMatrix<double>& DtD, double smoothness, bool pin_unsupported, SeamField& field) {
+  const int n = int(DtD.rows());
+  Eigen::SparseMatrix<double> N;
+  Eigen::VectorXd rhs;
+  if (!data_normals(obs, st, robust, n, [](size_t) { return true; }, N, rhs)) return false;
+  const Eigen::VectorXd c = solve_normals(std::move(N), rhs, DtD, smoothness, pin_unsupported);
   std::copy(c.data(), c.data() + n, field.coefficients().begin());
   return true;
+}
+
+// Fold of each observation: blocks of 2 x 2 control cells dealt to the folds
+// by a hash, so that a held-out observation's neighbours are mostly held out
+// too (the UAV surface and the city points make neighbouring ground
+// differences share their errors; a random split would reward fitting them).
+std::vector<int> spatial_folds(const std::vector<FieldObservation>& obs, const SeamField& field, int folds) {
+  std::vector<int> f(obs.size());
+  const double block = 2.0 * field.spacing();
+  for (size_t k = 0; k < obs.size(); ++k) {
+    const auto i = uint64_t(int64_t(std::floor((obs[k].x - field.x0()) / block)) + (1 << 20));
+    const auto j = uint64_t(int64_t(std::floor((obs[k].y - field.y0()) / block)) + (1 << 20));
+    uint64_t h = (i * 0x9E3779B97F4A7C15ull) ^ (j * 0xC2B2AE3D27D4EB4Full);
+    h ^= h >> 29;
+    f[k] = int(h % uint64_t(folds));
+  }
+  return f;
+}
+
+// Spatially blocked cross-validation of the bending weight: for each candidate
+// smoothness x 10^(k/2), the field fitted without one fold predicts that fold;
+// the candidate with the least weighted held-out squared error wins. Few or
+// noisy observations (sparse cities) then give a smoother field; many exact
+// ones (a real warp) a sharper one.
+double select_smoothness(const std::vector<FieldObservation>& obs, const Stencils& st,
+                         const std::vector<double>& robust, const Eigen::SparseMatrix<double>& DtD,
+                         const SeamFieldConfig& cfg, const SeamField& field) {
+  if (cfg.smoothness_select != "cv" || cfg.cv_steps <= 1) return cfg.smoothness;
+  const int n = int(DtD.rows());
+  const std::vector<int> fold = spatial_folds(obs, field, cfg.cv_folds);
+  std::vector<double> err(size_t(cfg.cv_steps), 0.0);
+  bool any = false;
+  for (int f = 0; f < cfg.cv_folds; ++f) {
+    Eigen::SparseMatrix<double> N;
+    Eigen::VectorXd rhs;
+    bool held = false;
+    for (size_t k = 0; k < obs.size() && !held; ++k) held = fold[k] == f && robust[k] > 0;
+    if (!held || !data_normals(obs, st, robust, n, [&](size_t k) { return fold[k] != f; }, N, rhs)) continue;
+    any = true;
+    SeamField g = field;
+    for (int s = 0; s < cfg.cv_steps; ++s) {
+      const Eigen::VectorXd c =
+          solve_normals(N, rhs, DtD, cfg.smoothness * std::pow(10.0, 0.5 * s), cfg.trend == "quadratic");
+      std::copy(c.data(), c.data() + n, g.coefficients().begin());
+      for (size_t k = 0; k < obs.size(); ++k)
+        if (fold[k] == f) {
+          const double r = obs[k].value - g.eval(obs[k].x, obs[k].y);
+          err[size_t(s)] += obs[k].weight * robust[k] * r * r;
+        }
+    }
+  }
+  if (!any) return cfg.smoothness;
+  const int best = int(std::min_element(err.begin(), err.end()) - err.begin());
+  return cfg.smoothness * std::pow(10.0, 0.5 * best);
 }
 
 // Tukey biweight of each residual, cut at max(4.685 x robust sigma, min_cut).
@@ -200,10 +275,11 @@ void tukey_weights(const std::vector<double>& resid, double min_cut, std::vector
 }
 
 FieldFitStats fit_stats(const std::vector<FieldObservation>& obs, const std::vector<double>& robust,
-                        const std::vector<double>& resid, double spacing, int grid_x, int grid_y) {
+                        const std::vector<double>& resid, double spacing, int grid_x, int grid_y, double smoothness) {
   FieldFitStats st{};
   st.observations = obs.size();
   st.spacing = spacing;
+  st.smoothness = smoothness;
   st.grid_x = grid_x;
   st.grid_y = grid_y;
   double ss = 0, wn = 0;
@@ -307,17 +383,21 @@ SeamField fit_seam_field(const std::vector<FieldObservation>& obs_in, const Eige
   std::vector<FieldObservation> obs = obs_in;
   for (auto& o : obs) o.value -= trend.eval(o.x, o.y);
   const Stencils st = observation_stencils(obs, field, nx, ny);
-  const Eigen::SparseMatrix<double> DtD = bending_energy(nx + 3, ny + 3, cfg.smoothness);
-  // Iteratively reweighted least squares: solve, residuals, Tukey weights.
+  const Eigen::SparseMatrix<double> DtD = bending_energy(nx + 3, ny + 3);
+  // Iteratively reweighted least squares: solve, residuals, Tukey weights. The
+  // bending weight is chosen (cross-validation) once the first robust weights
+  // have set the outliers aside.
   std::vector<double> robust(obs.size(), 1.0), resid(obs.size(), 0.0);
+  double smoothness = cfg.smoothness;
   for (int round = 0; round < cfg.robust_iterations; ++round) {
-    if (!solve_weighted(obs, st, robust, DtD, cfg.trend == "quadratic", field)) break;
+    if (round == std::min(1, cfg.robust_iterations - 1)) smoothness = select_smoothness(obs, st, robust, DtD, cfg, field);
+    if (!solve_weighted(obs, st, robust, DtD, smoothness, cfg.trend == "quadratic", field)) break;
     for (size_t k = 0; k < obs.size(); ++k) resid[k] = obs[k].value - field.eval(obs[k].x, obs[k].y);
     if (round + 1 == cfg.robust_iterations) break;
     tukey_weights(resid, cfg.min_outlier_threshold, robust);
   }
   add_trend(trend, field);
-  if (stats) *stats = fit_stats(obs_in, robust, resid, s, nx + 3, ny + 3);
+  if (stats) *stats = fit_stats(obs_in, robust, resid, s, nx + 3, ny + 3, smoothness);
   return field;
 }
 

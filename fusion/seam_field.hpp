@@ -21,7 +21,10 @@ namespace terraseg::fusion {
 struct SeamFieldConfig {
   bool enabled = true;
   double spacing = 0.0;       // control-point spacing in metres; 0 = auto (footprint size / 10, in [4, 50])
-  double smoothness = 0.1;    // weight of the thin-plate energy against the data term
+  double smoothness = 0.1;    // weight of the thin-plate energy against the data term (smoothness_select: the smallest tried)
+  std::string smoothness_select = "cv";  // cv | fixed: smoothness chosen by spatially blocked cross-validation, or as given
+  int cv_folds = 5;           // smoothness_select cv: folds (blocks of control cells dealt to folds)
+  int cv_steps = 9;           // smoothness_select cv: candidates smoothness x 10^(k/2), k = 0 .. cv_steps - 1
   double border_weight = 4.0; // weight of observations in the border band relative to the interior
   int robust_iterations = 5;  // IRLS rounds (Tukey weights, scale from the MAD)
   double min_outlier_threshold = 0.10;  // metres: residuals below this are never down-weighted
@@ -31,8 +34,19 @@ struct SeamFieldConfig {
     v("enabled", enabled, "fit and apply the non-rigid vertical field");
     v("spacing", spacing, "B-spline control-point spacing in metres (0 = auto: footprint size / 10, clamped to [4, 50])",
       config::non_negative<double>());
-    v("smoothness", smoothness, "weight of the thin-plate bending energy (larger = smoother field)",
-      config::non_negative<double>());
+    v("smoothness", smoothness,
+      "weight of the thin-plate bending energy (larger = smoother field); with smoothness_select cv the smallest "
+      "weight tried",
+      config::positive<double>());
+    v("smoothness_select", smoothness_select,
+      "how the bending weight is chosen: cv (spatially blocked cross-validation of the ground differences over "
+      "smoothness x 10^(k/2), k < cv_steps: the field carries only what held-out ground confirms, so sparse or noisy "
+      "ground gives a smoother field) or fixed (smoothness as given)",
+      config::one_of({"cv", "fixed"}));
+    v("cv_folds", cv_folds, "smoothness_select cv: number of folds (blocks of control cells are dealt to the folds)",
+      config::in_range<int>(2, 20));
+    v("cv_steps", cv_steps, "smoothness_select cv: number of bending weights tried (half a decade apart from smoothness up)",
+      config::in_range<int>(1, 20));
     v("border_weight", border_weight, "weight of ground differences in the border band relative to interior ones",
       config::positive<double>());
     v("robust_iterations", robust_iterations, "iteratively reweighted rounds that down-weight outliers (changes, misclassified ground)",
@@ -85,6 +99,7 @@ struct FieldFitStats {
   size_t outliers = 0;      // weight ~0 after the last round
   double spacing = 0;
   int grid_x = 0, grid_y = 0;
+  double smoothness = 0;    // the bending weight used (chosen by cross-validation or as configured)
   double rms_residual = 0;  // inlier residual after fit, metres
   double min_dz = 0, max_dz = 0;  // over the observations
 };
