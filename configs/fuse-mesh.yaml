@@ -172,8 +172,14 @@ fuse:
     enabled: true
     # B-spline control-point spacing in metres (0 = auto: footprint size / 10, clamped to [4, 50])
     spacing: 0
-    # weight of the thin-plate bending energy (larger = smoother field)
+    # weight of the thin-plate bending energy (larger = smoother field); with smoothness_select cv the smallest weight tried
     smoothness: 0.1
+    # how the bending weight is chosen: cv (spatially blocked cross-validation of the ground differences over smoothness x 10^(k/2), k < cv_steps: sparse or noisy ground, which the field would only fit the noise of, gives the smoother field; ground that holds a real warp the sharper one) or fixed (smoothness as given)
+    smoothness_select: "cv"
+    # smoothness_select cv: number of folds (blocks of 2 x 2 control cells are dealt to the folds)
+    cv_folds: 5
+    # smoothness_select cv: number of bending weights tried, half a decade apart from smoothness up (3: up to 10 x smoothness; stiffer fields no longer follow the border band, where the seam is judged)
+    cv_steps: 3
     # weight of ground differences in the border band relative to interior ones
     border_weight: 4
     # iteratively reweighted rounds that down-weight outliers (changes, misclassified ground)

@@ -440,6 +440,22 @@ void run_case(SweepCase& c, const PointCloud& src, const FuseConfig& cfg, const 
         (edge < 5.0 ? eb : ei) += dz * dz;
         ++(edge < 5.0 ? nb : ni);
       }
+      {
+        // Mean z error per quadrant-corner (within 15 m of a corner).
+        double cs[4] = {0, 0, 0, 0};
+        size_t cn[4] = {0, 0, 0, 0};
+        for (size_t i = 0; i < uc.size(); ++i) {
+          const Eigen::Vector3d t = k.truth.world(i);
+          const double dx = t.x() - k.centre.x(), dy = t.y() - k.centre.y();
+          if (hx - std::abs(dx) > 15 || hy - std::abs(dy) > 15) continue;
+          const int q = (dx > 0) + 2 * (dy > 0);
+          cs[q] += uc.world(i).z() - t.z();
+          ++cn[q];
+        }
+        std::fprintf(stderr, "debug: corner mean z error %.4f %.4f %.4f %.4f m\n", cs[0] / double(std::max<size_t>(1, cn[0])),
+                     cs[1] / double(std::max<size_t>(1, cn[1])), cs[2] / double(std::max<size_t>(1, cn[2])),
+                     cs[3] / double(std::max<size_t>(1, cn[3])));
+      }
       std::fprintf(stderr, "debug: z rmse within 5 m of the crop edge %.4f m (%zu points), inside %.4f m\n",
                    std::sqrt(eb / double(std::max<size_t>(1, nb))), nb, std::sqrt(ei / double(std::max<size_t>(1, ni))));
       for (const auto& [cls, a] : zc)

@@ -2,6 +2,10 @@
 // footprint, a uniform bicubic B-spline surface fitted by regularised least
 // squares (thin-plate energy on the control net) to ground differences
 // (city ground minus UAV ground), robustly (iteratively reweighted, Tukey).
+// The weight of the thin-plate energy is chosen by spatially blocked
+// cross-validation (smoothness_select: cv): ground differences of a sparse or
+// noisy city hold little beyond the trend, and a field that follows them only
+// carries their noise into the UAV (1-3 cm of z on 0.3-0.7 pts/m2 cities).
 // With trend: quadratic, a robust quadratic (a dome or a bend) is fitted
 // first and the B-spline only carries what is left, held at 0 on control
 // points that no observation reaches: over water or large roofs the field
@@ -24,7 +28,7 @@ struct SeamFieldConfig {
   double smoothness = 0.1;    // weight of the thin-plate energy against the data term (smoothness_select: the smallest tried)
   std::string smoothness_select = "cv";  // cv | fixed: smoothness chosen by spatially blocked cross-validation, or as given
   int cv_folds = 5;           // smoothness_select cv: folds (blocks of control cells dealt to folds)
-  int cv_steps = 9;           // smoothness_select cv: candidates smoothness x 10^(k/2), k = 0 .. cv_steps - 1
+  int cv_steps = 3;           // smoothness_select cv: candidates smoothness x 10^(k/2), k = 0 .. cv_steps - 1
   double border_weight = 4.0; // weight of observations in the border band relative to the interior
   int robust_iterations = 5;  // IRLS rounds (Tukey weights, scale from the MAD)
   double min_outlier_threshold = 0.10;  // metres: residuals below this are never down-weighted
@@ -40,12 +44,14 @@ struct SeamFieldConfig {
       config::positive<double>());
     v("smoothness_select", smoothness_select,
       "how the bending weight is chosen: cv (spatially blocked cross-validation of the ground differences over "
-      "smoothness x 10^(k/2), k < cv_steps: the field carries only what held-out ground confirms, so sparse or noisy "
-      "ground gives a smoother field) or fixed (smoothness as given)",
+      "smoothness x 10^(k/2), k < cv_steps: sparse or noisy ground, which the field would only fit the noise of, gives "
+      "the smoother field; ground that holds a real warp the sharper one) or fixed (smoothness as given)",
       config::one_of({"cv", "fixed"}));
-    v("cv_folds", cv_folds, "smoothness_select cv: number of folds (blocks of control cells are dealt to the folds)",
+    v("cv_folds", cv_folds, "smoothness_select cv: number of folds (blocks of 2 x 2 control cells are dealt to the folds)",
       config::in_range<int>(2, 20));
-    v("cv_steps", cv_steps, "smoothness_select cv: number of bending weights tried (half a decade apart from smoothness up)",
+    v("cv_steps", cv_steps,
+      "smoothness_select cv: number of bending weights tried, half a decade apart from smoothness up (3: up to 10 x "
+      "smoothness; stiffer fields no longer follow the border band, where the seam is judged)",
       config::in_range<int>(1, 20));
     v("border_weight", border_weight, "weight of ground differences in the border band relative to interior ones",
       config::positive<double>());

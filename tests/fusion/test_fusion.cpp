@@ -319,6 +319,51 @@ TEST(SeamField, QuadraticTrendCarriesTheBowlWhereThereIsNoGround) {
   EXPECT_GT(spline_only, 0.2);
 }
 
+TEST(SeamField, CrossValidationSmoothsNoiseButKeepsARealWarp) {
+  // Sparse, noisy ground differences of a pure bowl (the trend carries it all):
+  // the field that follows them carries their noise; cross-validation picks the
+  // stiffer field. A real warp (a 0.3 m bump, 8 m wide) on dense, exact ground:
+  // cross-validation keeps the sharp field that follows it.
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0, 0.05);
+  std::uniform_real_distribution<double> u(-40, 40);
+  auto bump = [](double x, double y) { return 0.3 * std::exp(-((x - 10) * (x - 10) + (y + 5) * (y + 5)) / (2 * 8.0 * 8.0)); };
+  std::vector<FieldObservation> sparse, warp;
+  for (int k = 0; k < 150; ++k) {
+    const double x = u(rng), y = 0.75 * u(rng);
+    sparse.push_back({x, y, -bowl(x, y, 1.0, 50.0) + noise(rng), 1.0});
+  }
+  for (double x = -40; x <= 40; x += 1.5)
+    for (double y = -30; y <= 30; y += 1.5) warp.push_back({x, y, -bowl(x, y, 1.0, 50.0) + bump(x, y), 1.0});
+  auto error = [&](const SeamField& f, bool with_bump) {
+    double s = 0;
+    int n = 0;
+    for (double x = -38; x <= 38; x += 1.3)
+      for (double y = -28; y <= 28; y += 1.3, ++n) {
+        const double e = f.eval(x, y) + bowl(x, y, 1.0, 50.0) - (with_bump ? bump(x, y) : 0.0);
+        s += e * e;
+      }
+    return std::sqrt(s / n);
+  };
+  const Eigen::Vector2d lo(-40, -30), hi(40, 30);
+  SeamFieldConfig cv, fixed;
+  fixed.smoothness_select = "fixed";
+  ASSERT_EQ(cv.smoothness_select, "cv");
+  FieldFitStats st_cv, st_fixed;
+  const double noisy_cv = error(fit_seam_field(sparse, lo, hi, cv, &st_cv), false);
+  const double noisy_fixed = error(fit_seam_field(sparse, lo, hi, fixed, &st_fixed), false);
+  EXPECT_GT(st_cv.smoothness, fixed.smoothness);
+  EXPECT_DOUBLE_EQ(st_fixed.smoothness, fixed.smoothness);
+  EXPECT_LT(noisy_cv, 0.8 * noisy_fixed) << noisy_cv << " vs " << noisy_fixed;
+  FieldFitStats st_warp;
+  const double warp_cv = error(fit_seam_field(warp, lo, hi, cv, &st_warp), true);
+  EXPECT_DOUBLE_EQ(st_warp.smoothness, cv.smoothness);
+  EXPECT_LT(warp_cv, 0.02);
+  // The stiffest candidate alone would flatten the bump.
+  fixed.smoothness = cv.smoothness * std::pow(10.0, 0.5 * (cv.cv_steps - 1));
+  EXPECT_GT(error(fit_seam_field(warp, lo, hi, fixed), true), 1.5 * warp_cv);
+}
+
 TEST(Pipeline, RecoversRigidOffsetAndClosesTheSeam) {
   const Eigen::Matrix4d D = rigid(2.0, Eigen::Vector3d(3.0, -2.0, 0.8));
   Pair p = make_pair(D, 0.8);
