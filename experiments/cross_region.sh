@@ -45,9 +45,10 @@
 #                   python3-sklearn) on the same folds
 #   INFER_SET       extra terraseg-infer options (e.g. "--set threads=1" beside a training run)
 #   BIN (build/bin), REAL (../shared/data/real), THREADS (1: torch threads of the training)
-# Outputs: OUT/stores/*.h5, OUT/fold<k>/{run,pred,eval}/, OUT/shipped/, OUT/rf/, OUT/summary.md
-# (per unit and fold: F1 per class where the class has >= 2000 truth points, weighted F1, then the
-# mean and the worst unit per model), OUT/budget.tsv (CPU seconds per step).
+# Outputs: OUT/stores/*.h5, OUT/fold<k>/{run,pred,eval}/, OUT/fold<k>/train_stores.txt (the fold's
+# --data list), OUT/shipped/, OUT/rf/, OUT/summary.md (per unit and fold: F1 per class where the
+# class has >= 2000 truth points, weighted F1, then the mean and the worst unit per model),
+# OUT/budget.tsv (CPU seconds per step).
 # Interrupted? Run it again: finished stores, runs and predictions are kept.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -166,6 +167,7 @@ for k in $FOLDS; do
       if [[ $st == *_v*.h5 ]]; then coarse+=(--data "$st"); else fine+=(--data "$st"); fi
     done
   done
+  echo "${fine[*]} ${coarse[*]}" > "$fd/train_stores.txt"  # the fold's --data list (experiments/mesh_colour.sh)
   if step train && [[ ! -f "$fd/run/last/model.yaml" ]]; then
     resume=()
     [[ -f "$fd/run/last/trainer_state.yaml" ]] && resume=(--resume)

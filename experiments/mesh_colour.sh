@@ -1,17 +1,21 @@
 #!/usr/bin/env bash
 # The colour-aware checkpoint models/colour (issue 17): models/default fine-tuned with colour as an
-# input on coloured synthetic photogrammetry, plus uncoloured real LiDAR so that has_colour = 0 stays
-# familiar.
+# input on coloured synthetic photogrammetry, plus the real LiDAR models/default was trained on (with
+# and without colour) so that real data and has_colour = 0 stay familiar.
 #   1. terraseg-synth --mesh: labelled PLY meshes (SUM codes, face and vertex colours) of aircraft-
 #      and UAV-style scenes, training seeds TRAIN_SEEDS (sampled at 10 and 20 pts/m2 alternately),
 #      validation seed VAL_SEED; the test seeds of experiments/mesh_colour_compare.sh (21, 22)
 #      are not among them;
-#   2. terraseg-prepare straight from the meshes (--mesh-config configs/mesh-sum.yaml), and the
-#      montpellier training tiles of experiments/pretrain.sh (not the held-out 77055_627760);
-#   3. terraseg-train --init models/default --freeze none with blind_features [] : the trainer
-#      gives r, g, b, has_colour (blind in the default) fresh normalisation and zero input weights,
-#      so the run starts as the colour-blind model and learns colour (train/trainer.hpp
-#      unblind_features); EPOCHS epochs of at most MAX_TILES tiles, one thread, nice 10;
+#   2. terraseg-prepare straight from the meshes (--mesh-config configs/mesh-sum.yaml), and the real
+#      stores: with CROSS (default experiments/out/cross_region) those of experiments/cross_region.sh's
+#      fold "all", the training data of models/default (experiments/train_default.sh; it holds out
+#      montpellier 77055_627760 and the east half of sparse/), prepared there if missing; with CROSS=""
+#      only the montpellier tiles of experiments/pretrain.sh (not 77055_627760);
+#   3. terraseg-train --init models/default --freeze none with blind_features BLIND (default: the
+#      return features, blind as in the default): the trainer gives the default's other blind features,
+#      r, g, b, has_colour, fresh normalisation and zero input weights, so the run starts as the
+#      colour-blind model and learns colour (train/trainer.hpp unblind_features); EPOCHS epochs of at
+#      most MAX_TILES tiles, one thread, nice 10;
 #   4. INSTALL=1: the best epoch on the validation meshes becomes models/colour.
 # Usage: experiments/mesh_colour.sh [BUILD_DIR] [OUT_DIR]   (log: stdout; the run's log.csv in OUT_DIR/run)
 set -euo pipefail
@@ -27,6 +31,8 @@ EPOCHS=${EPOCHS:-5}
 MAX_TILES=${MAX_TILES:-64}
 LR=${LR:-0.002}
 STOP_AFTER=${STOP_AFTER:-0}
+BLIND=${BLIND:-"[multi_return, not_last_return, has_returns]"}
+CROSS=${CROSS-experiments/out/cross_region}
 mkdir -p "$OUT"
 sed 's/^density: .*/density: 10/' configs/mesh-sum.yaml > "$OUT/mesh-sum-10.yaml"
 mesh() {  # mesh STYLE SEED OUT.ply
@@ -52,23 +58,29 @@ for s in $TRAIN_SEEDS; do
     train+=(--data "$OUT/train_${st}_$s.h5")
   done
 done
-mtp=()
-for f in "$REAL"/montpellier/*.las; do [[ "$(basename "$f" .las)" == 77055_627760 ]] || mtp+=("$f"); done
-if (( ${#mtp[@]} )); then
-  prep "$OUT/train_montpellier.h5" "" "${mtp[@]}"
-  train+=(--data "$OUT/train_montpellier.h5")
+if [[ -n "$CROSS" ]]; then
+  nice -n 10 env BIN="$BIN" REAL="$REAL" STEPS=prepare FOLDS=all bash experiments/cross_region.sh "$CROSS" > /dev/null
+  read -r -a real_stores < "$CROSS/foldall/train_stores.txt"
+  train+=("${real_stores[@]}")
+else
+  mtp=()
+  for f in "$REAL"/montpellier/*.las; do [[ "$(basename "$f" .las)" == 77055_627760 ]] || mtp+=("$f"); done
+  if (( ${#mtp[@]} )); then
+    prep "$OUT/train_montpellier.h5" "" "${mtp[@]}"
+    train+=(--data "$OUT/train_montpellier.h5")
+  fi
 fi
 mesh aircraft "$VAL_SEED" "$OUT/val_aircraft.ply"
 mesh uav "$VAL_SEED" "$OUT/val_uav.ply"
 prep "$OUT/val.h5" "$OUT/mesh-sum-10.yaml" "$OUT/val_aircraft.ply" "$OUT/val_uav.ply"
-echo "data: $(( $(date +%s) - t0 )) s, ${#train[@]} args of training stores (${train[*]})"
+echo "data: $(( $(date +%s) - t0 )) s, $(( ${#train[@]} / 2 )) training stores (${train[*]})"
 t1=$(date +%s)
 run="$OUT/run"
 resume=()
 [[ -f "$run/last/trainer_state.yaml" ]] && resume=(--resume)
 nice -n 10 "$BIN/terraseg-train" "${train[@]}" --val "$OUT/val.h5" --output "$run" --init models/default \
   --config experiments/pretrain.yaml --stage both --freeze none --set "epochs=$EPOCHS" \
-  --set "max_tiles_per_epoch=$MAX_TILES" --set "lr=$LR" --set "stop_after=$STOP_AFTER" --set threads=1 --set "blind_features=[]" "${resume[@]}"
+  --set "max_tiles_per_epoch=$MAX_TILES" --set "lr=$LR" --set "stop_after=$STOP_AFTER" --set threads=1 --set "blind_features=$BLIND" "${resume[@]}"
 echo "train: $(( $(date +%s) - t1 )) s"
 cat "$run/log.csv"
 wf1() { awk '/^val_weighted_f1:/ {print $2}' "$1/model.yaml"; }

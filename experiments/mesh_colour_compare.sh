@@ -2,10 +2,12 @@
 # Colour-aware (models/colour) vs colour-blind (models/default) checkpoint, and what
 # terraseg-infer picks by itself (model.colour: auto), on coloured and uncoloured data (issue 17):
 #   synthetic: aircraft- and UAV-style labelled PLY meshes of TEST_SEEDS (no training saw them:
-#     experiments/pretrain.sh used 101-102, experiments/mesh_colour.sh 101-105), through the mesh
-#     path: terraseg-mesh-sample at DENSITY pts/m2 -> terraseg-infer -> terraseg-eval by point and,
-#     with --mesh, by face area. "coloured": the mesh's colours; "uncoloured": the same scene
-#     sampled with --set color=none (no RGB fields);
+#     experiments/pretrain.sh used 101-102, experiments/mesh_colour.sh 101-104 and 106 up, its
+#     validation 105), through the mesh path: terraseg-mesh-sample at DENSITY pts/m2 ->
+#     terraseg-infer -> terraseg-eval by point and, with --mesh, by face area. "coloured": the
+#     mesh's colours; "uncoloured": the same scene sampled with --set color=none (no RGB fields);
+#     "points": terraseg-synth's own coloured point cloud of the same scene (its --output LAS,
+#     ASPRS codes), points only;
 #   real: labelled files without colour (REAL_PLAIN) and with colour (REAL_RGB), points only.
 # terraseg-infer runs once with its own choice (model.colour: auto; that run is also the row of the
 # checkpoint it chose: the run is deterministic) and once with the other checkpoint (--checkpoint).
@@ -18,7 +20,7 @@ BUILD=${1:-build}
 OUT=${2:-experiments/out/mesh_colour_compare}
 BIN="$BUILD/bin"
 REAL=${REAL:-../shared/data/real}
-TEST_SEEDS=${TEST_SEEDS:-"21"}
+TEST_SEEDS=${TEST_SEEDS:-"21 22"}
 SIZE_M=${SIZE_M:-100}
 DENSITY=${DENSITY:-10}
 REAL_PLAIN=${REAL_PLAIN:-"montpellier/77055_627760.las toronto/ttp_2015.las"}
@@ -65,6 +67,7 @@ for s in $TEST_SEEDS; do
       --set color=none > /dev/null
     score "${st}_${s}_coloured" "synthetic coloured" "$d/coloured.las" "$d/scene.ply"
     score "${st}_${s}_uncoloured" "synthetic uncoloured" "$d/uncoloured.las" "$d/scene.ply"
+    score "${st}_${s}_points" "synthetic points" "$d/scene.las"
   done
 done
 for f in $REAL_PLAIN; do [[ -f "$REAL/$f" ]] && score "$(basename "$f" .las)" "real uncoloured" "$REAL/$f"; done
