@@ -70,10 +70,11 @@ namespace {
 struct Stencils {
   std::vector<std::array<int, 16>> idx;
   std::vector<std::array<double, 16>> wt;
+  int stride = 0;  // control points per row
 };
 Stencils observation_stencils(const std::vector<FieldObservation>& obs, const SeamField& field, int nx, int ny) {
   const int stride = nx + 3;
-  Stencils st{std::vector<std::array<int, 16>>(obs.size()), std::vector<std::array<double, 16>>(obs.size())};
+  Stencils st{std::vector<std::array<int, 16>>(obs.size()), std::vector<std::array<double, 16>>(obs.size()), stride};
   for (size_t k = 0; k < obs.size(); ++k) {
     int ix, iy;
     double bx[4], by[4];
@@ -154,24 +155,35 @@ void hold_unsupported(Eigen::SparseMatrix<double>& N) {
 // The data term of the observations k with use(k) (observation weight x robust
 // weight, normalised to sum 1): normal matrix and right-hand side; false when
 // none has weight left.
+// wsum_out: the sum of those weights.
 template <class Use>
 bool data_normals(const std::vector<FieldObservation>& obs, const Stencils& st, const std::vector<double>& robust,
-                  int n, Use use, Eigen::SparseMatrix<double>& N, Eigen::VectorXd& rhs) {
+                  int n, Use use, Eigen::SparseMatrix<double>& N, Eigen::VectorXd& rhs, double* wsum_out = nullptr) {
   double wsum = 0;
   for (size_t k = 0; k < obs.size(); ++k)
     if (use(k)) wsum += obs[k].weight * robust[k];
+  if (wsum_out) *wsum_out = wsum;
   if (wsum <= 0) return false;
-  std::vector<Eigen::Triplet<double>> trip;
-  trip.reserve(obs.size() * 256);
+  // Summed in a band (control point p against the 7 x 7 control points around
+  // it: two observations' 4 x 4 stencils meet no farther apart), not as
+  // 256 triplets per observation.
+  std::vector<double> band(size_t(n) * 49, 0.0);
   rhs = Eigen::VectorXd::Zero(n);
   for (size_t k = 0; k < obs.size(); ++k) {
     const double w = obs[k].weight * robust[k] / wsum;
     if (w <= 0 || !use(k)) continue;
     for (int a = 0; a < 16; ++a) {
-      rhs[st.idx[k][a]] += w * st.wt[k][a] * obs[k].value;
-      for (int b = 0; b < 16; ++b) trip.emplace_back(st.idx[k][a], st.idx[k][b], w * st.wt[k][a] * st.wt[k][b]);
+      const double wa = w * st.wt[k][a];
+      rhs[st.idx[k][a]] += wa * obs[k].value;
+      double* row = &band[size_t(st.idx[k][a]) * 49];
+      for (int b = 0; b < 16; ++b) row[(b / 4 - a / 4 + 3) * 7 + (b % 4 - a % 4 + 3)] += wa * st.wt[k][b];
     }
   }
+  std::vector<Eigen::Triplet<double>> trip;
+  for (int p = 0; p < n; ++p)
+    for (int o = 0; o < 49; ++o)
+      if (band[size_t(p) * 49 + size_t(o)] != 0.0)
+        trip.emplace_back(p, p + (o / 7 - 3) * st.stride + (o % 7 - 3), band[size_t(p) * 49 + size_t(o)]);
   N = Eigen::SparseMatrix<double>(n, n);
   N.setFromTriplets(trip.begin(), trip.end());
   return true;
@@ -236,14 +248,21 @@ double select_smoothness(const std::vector<FieldObservation>& obs, const Stencil
   if (cfg.smoothness_select != "cv" || cfg.cv_steps <= 1) return cfg.smoothness;
   const int n = int(DtD.rows());
   const std::vector<int> fold = spatial_folds(obs, field, cfg.cv_folds);
+  // The training normals of fold f: all observations' minus fold f's (one pass over the observations in all).
+  Eigen::SparseMatrix<double> N_all;
+  Eigen::VectorXd rhs_all;
+  double w_all = 0;
+  if (!data_normals(obs, st, robust, n, [](size_t) { return true; }, N_all, rhs_all, &w_all)) return cfg.smoothness;
   std::vector<double> err(size_t(cfg.cv_steps), 0.0);
   bool any = false;
   for (int f = 0; f < cfg.cv_folds; ++f) {
-    Eigen::SparseMatrix<double> N;
-    Eigen::VectorXd rhs;
-    bool held = false;
-    for (size_t k = 0; k < obs.size() && !held; ++k) held = fold[k] == f && robust[k] > 0;
-    if (!held || !data_normals(obs, st, robust, n, [&](size_t k) { return fold[k] != f; }, N, rhs)) continue;
+    Eigen::SparseMatrix<double> N_f;
+    Eigen::VectorXd rhs_f;
+    double w_f = 0;
+    if (!data_normals(obs, st, robust, n, [&](size_t k) { return fold[k] == f; }, N_f, rhs_f, &w_f)) continue;
+    if (w_all - w_f <= 1e-9 * w_all) continue;  // nothing left to train on
+    const Eigen::SparseMatrix<double> N = (w_all * N_all - w_f * N_f) / (w_all - w_f);
+    const Eigen::VectorXd rhs = (w_all * rhs_all - w_f * rhs_f) / (w_all - w_f);
     any = true;
     SeamField g = field;
     for (int s = 0; s < cfg.cv_steps; ++s) {
