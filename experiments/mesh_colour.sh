@@ -3,7 +3,8 @@
 # input on coloured synthetic photogrammetry, plus the real LiDAR models/default was trained on (with
 # and without colour) so that real data and has_colour = 0 stay familiar.
 #   1. terraseg-synth --mesh: labelled PLY meshes (SUM codes, face and vertex colours) of aircraft-
-#      and UAV-style scenes, training seeds TRAIN_SEEDS (sampled at 10 and 20 pts/m2 alternately),
+#      and UAV-style scenes, training seeds TRAIN_SEEDS (each style sampled at 10 and 20 pts/m2 by
+#      turns from seed to seed),
 #      validation seed VAL_SEED; the test seeds of experiments/mesh_colour_compare.sh (21, 22)
 #      are not among them;
 #   2. terraseg-prepare straight from the meshes (--mesh-config configs/mesh-sum.yaml), and the real
@@ -11,7 +12,7 @@
 #      fold "all", the training data of models/default (experiments/train_default.sh; it holds out
 #      montpellier 77055_627760 and the east half of sparse/), prepared there if missing; with CROSS=""
 #      only the montpellier tiles of experiments/pretrain.sh (not 77055_627760);
-#   3. terraseg-train --init models/default --freeze none with blind_features BLIND (default: the
+#   3. terraseg-train --init INIT (default models/default) --freeze none with blind_features BLIND (default: the
 #      return features, blind as in the default): the trainer gives the default's other blind features,
 #      r, g, b, has_colour, fresh normalisation and zero input weights, so the run starts as the
 #      colour-blind model and learns colour (train/trainer.hpp unblind_features); EPOCHS epochs of at
@@ -31,6 +32,7 @@ EPOCHS=${EPOCHS:-5}
 MAX_TILES=${MAX_TILES:-64}
 LR=${LR:-0.002}
 STOP_AFTER=${STOP_AFTER:-0}
+INIT=${INIT:-models/default}
 BLIND=${BLIND:-"[multi_return, not_last_return, has_returns]"}
 CROSS=${CROSS-experiments/out/cross_region}
 mkdir -p "$OUT"
@@ -51,7 +53,7 @@ k=0
 for s in $TRAIN_SEEDS; do
   for st in aircraft uav; do
     cfg=configs/mesh-sum.yaml
-    (( k % 2 == 0 )) && cfg="$OUT/mesh-sum-10.yaml"
+    (( (k + k / 2) % 2 == 0 )) && cfg="$OUT/mesh-sum-10.yaml"  # each style: 10 and 20 by turns over the seeds
     k=$((k + 1))
     mesh "$st" "$s" "$OUT/train_${st}_$s.ply"
     prep "$OUT/train_${st}_$s.h5" "$cfg" "$OUT/train_${st}_$s.ply"
@@ -78,7 +80,7 @@ t1=$(date +%s)
 run="$OUT/run"
 resume=()
 [[ -f "$run/last/trainer_state.yaml" ]] && resume=(--resume)
-nice -n 10 "$BIN/terraseg-train" "${train[@]}" --val "$OUT/val.h5" --output "$run" --init models/default \
+nice -n 10 "$BIN/terraseg-train" "${train[@]}" --val "$OUT/val.h5" --output "$run" --init "$INIT" \
   --config experiments/pretrain.yaml --stage both --freeze none --set "epochs=$EPOCHS" \
   --set "max_tiles_per_epoch=$MAX_TILES" --set "lr=$LR" --set "stop_after=$STOP_AFTER" --set threads=1 --set "blind_features=$BLIND" "${resume[@]}"
 echo "train: $(( $(date +%s) - t1 )) s"

@@ -13,6 +13,7 @@
 # checkpoint it chose: the run is deterministic) and once with the other checkpoint (--checkpoint).
 # Scores: weighted F1 over ground / building / tree (terraseg-eval; codes outside the class map
 # are not scored). Prints one markdown table, then the medians per data kind and checkpoint.
+# INFER_SET: extra terraseg-infer options of every run (e.g. "--set post.ground_components.floating=false").
 # Usage: experiments/mesh_colour_compare.sh [BUILD_DIR] [OUT_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,10 +26,11 @@ SIZE_M=${SIZE_M:-100}
 DENSITY=${DENSITY:-10}
 REAL_PLAIN=${REAL_PLAIN:-"montpellier/77055_627760.las toronto/ttp_2015.las"}
 REAL_RGB=${REAL_RGB:-"regions/pyrenees_698000_6259242.las rgb/lidarprod_870000_6618000.las"}
+INFER_SET=${INFER_SET:-}
 CFG=configs/mesh-sum.yaml
 [[ -f models/colour/model.yaml ]] || { echo "mesh_colour_compare: models/colour missing (experiments/mesh_colour.sh)" >&2; exit 1; }
 mkdir -p "$OUT"
-echo "machine: $(uptime)"
+echo "machine: $(uptime)${INFER_SET:+; terraseg-infer $INFER_SET}"
 wf1() { grep -E '^\| weighted avg' "$1" | sed -n "${2}p" | cut -d'|' -f5 | tr -d ' '; }
 rows="$OUT/rows.tsv"
 : > "$rows"
@@ -37,7 +39,8 @@ run_one() {  # run_one NAME INPUT MESH CK: infer (CK default, colour or auto) + 
   local pred="$OUT/${name}_$ck.las" ev="$OUT/${name}_$ck.eval.txt" log="$OUT/${name}_$ck.infer.txt"
   local c=() m=()
   [[ $ck != auto ]] && c=(--checkpoint "models/$ck")
-  nice -n 10 "$BIN/terraseg-infer" --input "$in" --output "$pred" "${c[@]}" --set threads=1 > "$log" 2>&1
+  # shellcheck disable=SC2086
+  nice -n 10 "$BIN/terraseg-infer" --input "$in" --output "$pred" "${c[@]}" --set threads=1 $INFER_SET > "$log" 2>&1
   [[ -n "$mesh" ]] && m=(--mesh-config "$CFG" --mesh "$mesh")
   "$BIN/terraseg-eval" --truth "$in" --pred "$pred" "${m[@]}" -q > "$ev"
   rm -f "$pred"
