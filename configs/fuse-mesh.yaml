@@ -142,6 +142,8 @@ fuse:
     neighbours: 12
     # farthest city ground point (xy metres) a surface height may use (0 = auto: 3 cells)
     max_radius: 0
+    # city ground points per grid cell used against the UAV ground surface (seam field, the verdict's seam); a denser cell uses an even stride of that many (0 = all)
+    max_points_per_cell: 32
   # step 4: ICP of UAV border-band ground against city ground (x/y translation then zeroed)
   icp_ground:
     # ICP variant: point_to_point, point_to_plane, gicp (own) or pcl_point_to_point, pcl_point_to_plane, pcl_gicp (PCL)

@@ -25,9 +25,43 @@ Footprint Footprint::from_polygon(std::vector<Eigen::Vector2d> ccw) {
   return f;
 }
 
+namespace {
+// The points that can be hull vertices: all but those strictly inside the
+// polygon of the extreme points in 8 directions (Akl-Toussaint), which lies
+// inside the hull. The hull of what is left is the hull of all the points.
+std::vector<Eigen::Vector2d> hull_candidates(const std::vector<Eigen::Vector2d>& xy) {
+  if (xy.size() < 64) return xy;
+  const double dirs[8][2] = {{1, 0}, {1, 1}, {0, 1}, {-1, 1}, {-1, 0}, {-1, -1}, {0, -1}, {1, -1}};
+  size_t best[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  double score[8];
+  for (int d = 0; d < 8; ++d) score[d] = dirs[d][0] * xy[0].x() + dirs[d][1] * xy[0].y();
+  for (size_t i = 1; i < xy.size(); ++i)
+    for (int d = 0; d < 8; ++d) {
+      const double v = dirs[d][0] * xy[i].x() + dirs[d][1] * xy[i].y();
+      if (v > score[d]) {
+        score[d] = v;
+        best[d] = i;
+      }
+    }
+  // Extreme points by increasing direction angle run counter-clockwise round the hull.
+  std::vector<Eigen::Vector2d> poly;
+  for (size_t b : best)
+    if (poly.empty() || xy[b] != poly.back()) poly.push_back(xy[b]);
+  while (poly.size() > 1 && poly.back() == poly.front()) poly.pop_back();
+  if (poly.size() < 3) return xy;
+  std::vector<Eigen::Vector2d> out;
+  for (const auto& q : xy) {
+    bool inside = true;
+    for (size_t i = 0; i < poly.size() && inside; ++i) inside = cross(poly[i], poly[(i + 1) % poly.size()], q) > 0;
+    if (!inside) out.push_back(q);
+  }
+  return out;
+}
+}  // namespace
+
 Footprint Footprint::from_points(const std::vector<Eigen::Vector2d>& xy) {
-  // Andrew's monotone chain on the points.
-  std::vector<Eigen::Vector2d> p(xy);
+  // Andrew's monotone chain on the points that can be hull vertices.
+  std::vector<Eigen::Vector2d> p = hull_candidates(xy);
   std::sort(p.begin(), p.end(), [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
     return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
   });

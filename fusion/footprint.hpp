@@ -24,7 +24,10 @@ class Footprint {
   // Signed distance to the hull boundary: > 0 inside, < 0 outside.
   double signed_distance(double x, double y) const;
   // True when (x, y) is inside the hull grown by `buffer` metres.
-  bool contains_buffered(double x, double y, double buffer) const { return signed_distance(x, y) >= -buffer; }
+  bool contains_buffered(double x, double y, double buffer) const {
+    if (x < min_.x() - buffer || y < min_.y() - buffer || x > max_.x() + buffer || y > max_.y() + buffer) return false;
+    return signed_distance(x, y) >= -buffer;
+  }
   // True when inside and at most `width` from the boundary (the border band).
   bool in_border_band(double x, double y, double width) const {
     double d = signed_distance(x, y);

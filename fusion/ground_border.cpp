@@ -66,8 +66,27 @@ bool GroundSurface::height(double x, double y, double& z) const {
   return true;
 }
 
+namespace {
+// Which points a cell keeps when it holds more than max_per_cell: an even
+// stride through the cell's points in their order (all of them when
+// max_per_cell is 0 or the cell holds no more).
+template <class Key>
+std::vector<uint8_t> thin_per_cell(const std::vector<Eigen::Vector3d>& pts, const Key& key, size_t max_per_cell) {
+  std::vector<uint8_t> use(pts.size(), 1);
+  if (max_per_cell == 0) return use;
+  std::unordered_map<int64_t, std::pair<size_t, size_t>> seen;  // key -> (count, visited)
+  for (const auto& p : pts) ++seen[key(p.x(), p.y())].first;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    auto& [count, visited] = seen[key(pts[i].x(), pts[i].y())];
+    if (count > max_per_cell) use[i] = (visited + 1) * max_per_cell / count > visited * max_per_cell / count;
+    ++visited;
+  }
+  return use;
+}
+}  // namespace
+
 std::vector<GroundDiff> ground_differences(const std::vector<Eigen::Vector3d>& uav_ground, const GroundSurface& city,
-                                           const Footprint& fp, double cell) {
+                                           const Footprint& fp, double cell, size_t max_per_cell) {
   struct Acc {
     double sx = 0, sy = 0;
     std::vector<double> gaps;
@@ -77,12 +96,13 @@ std::vector<GroundDiff> ground_differences(const std::vector<Eigen::Vector3d>& u
     int64_t i = int64_t(std::floor(x / cell)), j = int64_t(std::floor(y / cell));
     return (i << 32) ^ (j & 0xffffffff);
   };
+  const std::vector<uint8_t> use = thin_per_cell(uav_ground, key, max_per_cell);
   std::vector<double> gap(uav_ground.size(), std::nan(""));
 #pragma omp parallel for schedule(static)
   for (long i = 0; i < long(uav_ground.size()); ++i) {
     const auto& p = uav_ground[size_t(i)];
     double z;
-    if (city.height(p.x(), p.y(), z)) gap[size_t(i)] = p.z() - z;
+    if (use[size_t(i)] && city.height(p.x(), p.y(), z)) gap[size_t(i)] = p.z() - z;
   }
   for (size_t i = 0; i < uav_ground.size(); ++i) {
     if (!std::isfinite(gap[i])) continue;

@@ -17,6 +17,7 @@ struct GroundBorderConfig {
   double cell = 0.0;         // metres: cell of the ground-difference grid (0 = auto from the city ground density)
   int neighbours = 12;       // city ground points per local plane
   double max_radius = 0.0;   // metres: farthest city ground point used (0 = auto: 3 cells)
+  int max_points_per_cell = 32;  // city ground points per cell for the field and the verdict's seam (0 = all)
   template <class V>
   void visit(V& v) {
     v("band_width", band_width, "width in metres of the border band inside the UAV footprint (ground ICP and seam gap)",
@@ -26,6 +27,10 @@ struct GroundBorderConfig {
     v("neighbours", neighbours, "city ground points per local plane of the city ground surface", config::in_range<int>(3, 200));
     v("max_radius", max_radius, "farthest city ground point (xy metres) a surface height may use (0 = auto: 3 cells)",
       config::non_negative<double>());
+    v("max_points_per_cell", max_points_per_cell,
+      "city ground points per grid cell used against the UAV ground surface (seam field, the verdict's seam); a denser "
+      "cell uses an even stride of that many (0 = all)",
+      config::in_range<int>(0, 1000000));
   }
 };
 
@@ -61,8 +66,10 @@ struct GroundDiff {
 };
 
 // Per-cell ground differences of UAV ground (any frame shared with the surface).
+// max_per_cell > 0: a cell with more points uses an even stride of that many of
+// them (dense clouds: the median of a cell barely moves, the cost falls).
 std::vector<GroundDiff> ground_differences(const std::vector<Eigen::Vector3d>& uav_ground, const GroundSurface& city,
-                                           const Footprint& fp, double cell);
+                                           const Footprint& fp, double cell, size_t max_per_cell = 0);
 
 struct SeamGapStats {
   size_t cells = 0;

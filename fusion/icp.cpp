@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
-#include <unordered_map>
 
 #include "data/core/error.hpp"
 #include "data/geom/covariance.hpp"
@@ -30,6 +29,10 @@ IcpTarget::~IcpTarget() = default;
 
 bool IcpTarget::nearest(const Eigen::Vector3d& q, size_t& index, double& dist2) const {
   return index_->tree.nearest(q, index, dist2);
+}
+
+bool IcpTarget::nearest_within(const Eigen::Vector3d& q, double max_dist2, size_t& index, double& dist2) const {
+  return index_->tree.nearest_within(q, max_dist2, index, dist2);
 }
 
 void IcpTarget::knn(const Eigen::Vector3d& q, size_t k, std::vector<size_t>& idx, std::vector<double>& d2) const {
@@ -119,35 +122,71 @@ const std::vector<Eigen::Matrix3d>& IcpTarget::covariances(int k) const {
   return covs_;
 }
 
+namespace {
+// Voxel key: 21 bits per axis (the cell index modulo 2^21).
+uint64_t voxel_key(const Eigen::Vector3d& p, double voxel) {
+  const int64_t x = int64_t(std::floor(p.x() / voxel)) & 0x1FFFFF;
+  const int64_t y = int64_t(std::floor(p.y() / voxel)) & 0x1FFFFF;
+  const int64_t z = int64_t(std::floor(p.z() / voxel)) & 0x1FFFFF;
+  return (uint64_t(x) << 42) | (uint64_t(y) << 21) | uint64_t(z);
+}
+
+// Open-addressing map from a voxel key to its slot, slots numbered in the order
+// their voxels are first seen (linear probing, grown at half load).
+class VoxelSlots {
+ public:
+  explicit VoxelSlots(size_t expected) {
+    size_t cap = 1024;
+    while (cap < 2 * expected) cap <<= 1;
+    table_.assign(cap, kEmpty);
+  }
+  // The slot of `key`, a new one (== size() before the call) when unseen.
+  uint32_t slot(uint64_t key) {
+    if (2 * (keys_.size() + 1) > table_.size()) grow();
+    size_t h = probe_start(key);
+    while (table_[h] != kEmpty) {
+      if (keys_[table_[h]] == key) return table_[h];
+      h = (h + 1) & (table_.size() - 1);
+    }
+    table_[h] = uint32_t(keys_.size());
+    keys_.push_back(key);
+    return table_[h];
+  }
+  size_t size() const { return keys_.size(); }
+
+ private:
+  static constexpr uint32_t kEmpty = 0xFFFFFFFFu;
+  size_t probe_start(uint64_t key) const { return size_t(detail::mix64(key)) & (table_.size() - 1); }
+  void grow() {
+    table_.assign(table_.size() * 2, kEmpty);
+    for (uint32_t s = 0; s < keys_.size(); ++s) {
+      size_t h = probe_start(keys_[s]);
+      while (table_[h] != kEmpty) h = (h + 1) & (table_.size() - 1);
+      table_[h] = s;
+    }
+  }
+  std::vector<uint32_t> table_;
+  std::vector<uint64_t> keys_;
+};
+}  // namespace
+
 std::vector<Eigen::Vector3d> voxel_downsample(const std::vector<Eigen::Vector3d>& pts, double voxel) {
   if (voxel <= 0 || pts.empty()) return pts;
-  struct Acc {
-    Eigen::Vector3d sum{0, 0, 0};
-    size_t n = 0;
-    size_t first = 0;
-  };
-  std::unordered_map<uint64_t, Acc> cells;
-  cells.reserve(pts.size() / 4 + 16);
-  auto key = [voxel](const Eigen::Vector3d& p) {
-    int64_t x = int64_t(std::floor(p.x() / voxel)) & 0x1FFFFF;
-    int64_t y = int64_t(std::floor(p.y() / voxel)) & 0x1FFFFF;
-    int64_t z = int64_t(std::floor(p.z() / voxel)) & 0x1FFFFF;
-    return (uint64_t(x) << 42) | (uint64_t(y) << 21) | uint64_t(z);
-  };
-  for (size_t i = 0; i < pts.size(); ++i) {
-    auto [it, fresh] = cells.try_emplace(key(pts[i]));
-    if (fresh) it->second.first = i;
-    it->second.sum += pts[i];
-    ++it->second.n;
+  // Sums in point order per voxel; voxels in the order of their first point.
+  VoxelSlots slots(std::min<size_t>(pts.size(), pts.size() / 4 + 16));
+  std::vector<Eigen::Vector3d> sum;
+  std::vector<uint32_t> count;
+  for (const auto& p : pts) {
+    const uint32_t s = slots.slot(voxel_key(p, voxel));
+    if (s == sum.size()) {
+      sum.emplace_back(0, 0, 0);
+      count.push_back(0);
+    }
+    sum[s] += p;
+    ++count[s];
   }
-  std::vector<std::pair<size_t, Eigen::Vector3d>> out;
-  out.reserve(cells.size());
-  for (const auto& [k, a] : cells) out.emplace_back(a.first, a.sum / double(a.n));
-  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  std::vector<Eigen::Vector3d> r;
-  r.reserve(out.size());
-  for (auto& o : out) r.push_back(o.second);
-  return r;
+  for (size_t s = 0; s < sum.size(); ++s) sum[s] /= double(count[s]);
+  return sum;
 }
 
 std::vector<Eigen::Vector3d> transformed(const std::vector<Eigen::Vector3d>& pts, const Eigen::Matrix4d& T) {
@@ -194,7 +233,7 @@ void evaluate_fit(const std::vector<Eigen::Vector3d>& src, const IcpTarget& targ
   for (long i = 0; i < long(src.size()); ++i) {
     size_t j;
     double d2;
-    if (target.nearest(R * src[size_t(i)] + t, j, d2) && d2 <= max_dist * max_dist) d2s[size_t(i)] = d2;
+    if (target.nearest_within(R * src[size_t(i)] + t, max_dist * max_dist, j, d2)) d2s[size_t(i)] = d2;
   }
   size_t n = 0;
   double ss = 0;
@@ -249,7 +288,7 @@ size_t find_correspondences(const IcpProblem& p, const std::vector<size_t>& act,
     const size_t i = act[size_t(a)];
     size_t j;
     double d2;
-    corr[i] = (target.nearest(R * p.src[i] + t, j, d2) && d2 <= dmax * dmax) ? long(j) : -1;
+    corr[i] = target.nearest_within(R * p.src[i] + t, dmax * dmax, j, d2) ? long(j) : -1;
   }
   size_t nvalid = 0;
   for (size_t i : act) nvalid += corr[i] >= 0;

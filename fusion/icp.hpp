@@ -74,6 +74,8 @@ class IcpTarget {
   size_t size() const { return pts_.size(); }
   // Nearest target point to q: index and squared distance; false when the target is empty.
   bool nearest(const Eigen::Vector3d& q, size_t& index, double& dist2) const;
+  // The same nearest point, if within max_dist2 (squared): a bounded, faster search.
+  bool nearest_within(const Eigen::Vector3d& q, double max_dist2, size_t& index, double& dist2) const;
   // k nearest (indices, squared distances ascending).
   void knn(const Eigen::Vector3d& q, size_t k, std::vector<size_t>& idx, std::vector<double>& d2) const;
   const std::vector<Eigen::Vector3d>& normals(int k) const;

@@ -36,9 +36,10 @@ Eigen::Matrix4d to_world(const Eigen::Matrix4d& local, const Eigen::Vector3d& or
 std::vector<Eigen::Vector3d> world_points(const PointCloud& c) {
   std::vector<Eigen::Vector3d> w(c.size());
   const double sxy = c.xy_metres_per_unit(), sz = c.z_metres_per_unit();
-  for (size_t i = 0; i < c.size(); ++i) {
-    Eigen::Vector3d p = c.world(i);
-    w[i] = Eigen::Vector3d(p.x() * sxy, p.y() * sxy, p.z() * sz);
+#pragma omp parallel for schedule(static)
+  for (long i = 0; i < long(c.size()); ++i) {
+    Eigen::Vector3d p = c.world(size_t(i));
+    w[size_t(i)] = Eigen::Vector3d(p.x() * sxy, p.y() * sxy, p.z() * sz);
   }
   return w;
 }
@@ -270,8 +271,11 @@ void georeference(const PointCloud& uav, const PointCloud& city, Work& w) {
   if (ulo.x() > chi.x() + margin || uhi.x() < clo.x() - margin || ulo.y() > chi.y() + margin || uhi.y() < clo.y() - margin)
     throw Error(w.uav_name, "no overlap with " + w.city_name + ": UAV extent " + extent_text(ulo, uhi) + " and city extent " +
                                 extent_text(clo, chi) + " do not meet in the target CRS");
-  for (auto* v : {&w.U, &w.C, &w.uav_raw})
-    for (auto& p : *v) p -= r.origin;
+  for (auto* v : {&w.U, &w.C, &w.uav_raw}) {
+    std::vector<Eigen::Vector3d>& pts = *v;
+#pragma omp parallel for schedule(static)
+    for (long i = 0; i < long(pts.size()); ++i) pts[size_t(i)] -= r.origin;
+  }
   w.lo_l = ulo - r.origin.head<2>();
   w.hi_l = uhi - r.origin.head<2>();
 }
@@ -484,7 +488,7 @@ std::vector<GroundDiff> surface_differences(const Work& w, const std::vector<Eig
   std::vector<Eigen::Vector3d> city;
   for (const auto& p : city_pts)
     if (fp.contains(p.x(), p.y())) city.push_back(p);
-  return ground_differences(city, uav_surface, fp, w.r.cell);
+  return ground_differences(city, uav_surface, fp, w.r.cell, size_t(w.cfg.border.max_points_per_cell));
 }
 std::vector<GroundDiff> city_ground_differences(const Work& w, const Eigen::Matrix4d& Tc, const SeamField* field,
                                                 const Footprint& fp) {
@@ -760,10 +764,11 @@ PointCloud corrected_uav(const PointCloud& uav, const FusionResult& r) {
   Eigen::Matrix4d Tl = translation(-r.origin) * r.transform * translation(r.origin);
   const Eigen::Vector3d tl = Tl.block<3, 1>(0, 3);
   out.origin = r.origin;
-  for (size_t i = 0; i < w.size(); ++i) {
-    Eigen::Vector3d l = R * (w[i] + r.uav_offset - r.origin) + tl;
+#pragma omp parallel for schedule(static)
+  for (long i = 0; i < long(w.size()); ++i) {
+    Eigen::Vector3d l = R * (w[size_t(i)] + r.uav_offset - r.origin) + tl;
     l.z() += r.field.eval(l.x() + r.origin.x(), l.y() + r.origin.y());
-    out.xyz[i] = l.cast<float>();
+    out.xyz[size_t(i)] = l.cast<float>();
   }
   out.crs = r.target_crs;
   out.crs.horizontal_units = LinearUnit::metre;
@@ -782,22 +787,24 @@ PointCloud merged_cloud(const PointCloud& city, const PointCloud& uav_corrected,
   const Eigen::Vector3d off(cfg.georef.city_offset[0], cfg.georef.city_offset[1], cfg.georef.city_offset[2]);
   for (auto& p : cw) p += off - r.origin;
   std::vector<Eigen::Vector3d> uw(uav_corrected.size());
-  for (size_t i = 0; i < uw.size(); ++i) uw[i] = uav_corrected.world(i) - r.origin;
+#pragma omp parallel for schedule(static)
+  for (long i = 0; i < long(uw.size()); ++i) uw[size_t(i)] = uav_corrected.world(size_t(i)) - r.origin;
   Footprint fp = r.footprint.translated(-r.origin.x(), -r.origin.y());
   std::vector<size_t> keep = city_points_to_keep(cw, uw, fp, cfg.merge, stats);
 
-  PointCloud fused = city.subset(keep);
+  // Room for the UAV points from the start: the append then copies nothing twice.
+  const size_t total = keep.size() + uav_corrected.size();
+  PointCloud fused = city.subset(keep, total);
   fused.origin = r.origin;
   for (size_t k = 0; k < keep.size(); ++k) fused.xyz[k] = cw[keep[k]].cast<float>();
   fused.crs = r.target_crs;
   fused.crs.horizontal_units = LinearUnit::metre;
   fused.crs.vertical_units = LinearUnit::metre;
   fused.las.valid = false;
-  fused.add_extra("source_id", 1, "0 = city, 1 = UAV");  // zeros for the city points
-  PointCloud u = uav_corrected;
-  ExtraDim& sid = u.add_extra("source_id", 1, "0 = city, 1 = UAV");
-  std::fill(sid.values.begin(), sid.values.end(), 1.0);
-  fused.append(u);
+  fused.add_extra("source_id", 1, "0 = city, 1 = UAV").values.reserve(total);  // zeros for the city points
+  fused.append(uav_corrected);
+  ExtraDim& sid = *fused.find_extra("source_id");
+  std::fill(sid.values.begin() + long(keep.size()), sid.values.end(), 1.0);
   return fused;
 }
 

@@ -41,13 +41,16 @@ void measure_overlap(const std::vector<Eigen::Vector3d>& uav, const IcpTarget& c
                      double overlap_distance, Quality& q) {
   const std::vector<Eigen::Vector3d>& normals = city.normals(normal_neighbours);
   std::vector<double> residual(uav.size(), -1.0);
+  std::vector<size_t> nearest(uav.size(), 0);
   const double r2 = overlap_distance * overlap_distance;
 #pragma omp parallel for schedule(static)
   for (long i = 0; i < long(uav.size()); ++i) {
     size_t j;
     double d2;
-    if (city.nearest(uav[size_t(i)], j, d2) && d2 <= r2)
+    if (city.nearest_within(uav[size_t(i)], r2, j, d2)) {
       residual[size_t(i)] = std::abs(normals[j].dot(uav[size_t(i)] - city.points()[j]));
+      nearest[size_t(i)] = j;
+    }
   }
   // Horizontal information of the overlapping points: how strongly the
   // surfaces they lie on pin x and y (flat ground: normals vertical, ~0).
@@ -57,10 +60,7 @@ void measure_overlap(const std::vector<Eigen::Vector3d>& uav, const IcpTarget& c
   for (size_t i = 0; i < uav.size(); ++i) {
     if (residual[i] < 0) continue;
     inliers.push_back(residual[i]);
-    size_t j;
-    double d2;
-    city.nearest(uav[i], j, d2);
-    const Eigen::Vector2d nxy = normals[j].head<2>();
+    const Eigen::Vector2d nxy = normals[nearest[i]].head<2>();
     info += nxy * nxy.transpose();
   }
   q.overlap_distance = overlap_distance;

@@ -2,7 +2,6 @@
 
 #include "data/core/subprocess.hpp"
 
-#include <malloc.h>
 #include <omp.h>
 #include <unistd.h>
 
@@ -18,6 +17,7 @@
 #include <sstream>
 #include <thread>
 
+#include "data/core/allocator.hpp"
 #include "data/core/error.hpp"
 #include "data/io/crs.hpp"
 #include "data/io/io.hpp"
@@ -47,11 +47,7 @@ double thread_cpu() {
 // so every batch page-faults its tensors in again (~15% of a sparse file's CPU time in kernel
 // page-fault handling). Keep freed memory for reuse instead: the peak stays what it was.
 void keep_freed_memory() {
-  static const bool once = [] {
-    mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest: blocks up to 32 MB come from the heap
-    mallopt(M_TRIM_THRESHOLD, 1 << 30);   // never shrink the heap top below 1 GB of slack
-    return true;
-  }();
+  static const bool once = keep_freed_buffers_for_reuse();
   (void)once;
 }
 

@@ -40,7 +40,7 @@ ALLOWED = {
 TORCH = ["torch/", "ATen/", "c10/"]
 THIRD_PARTY = {
     "data/raster": [],
-    "data/core": ["Eigen/", "yaml-cpp/", "nlohmann/"],
+    "data/core": ["Eigen/", "yaml-cpp/", "nlohmann/", "malloc.h"],  # malloc.h: glibc mallopt (data/core/allocator)
     "data/io": ["Eigen/", "omp.h"],
     "data/geom": ["Eigen/", "nanoflann.hpp", "omp.h"],
     "data/label": ["Eigen/", "omp.h"],
@@ -50,7 +50,7 @@ THIRD_PARTY = {
     "data/cli": ["Eigen/", "CLI/"],
     "model": ["Eigen/", "yaml-cpp/", "terraseg_git_revision.hpp"] + TORCH,
     "train": ["Eigen/", "yaml-cpp/", "png.h", "omp.h"] + TORCH,
-    "infer": ["Eigen/", "omp.h", "nlohmann/", "malloc.h"] + TORCH,  # malloc.h: glibc mallopt (runner keeps freed tensor memory)
+    "infer": ["Eigen/", "omp.h", "nlohmann/"] + TORCH,
     "fusion": ["Eigen/", "pcl/", "proj.h", "proj_experimental.h", "png.h", "yaml-cpp/", "nanoflann.hpp", "omp.h", "nlohmann/"],
 }
 MAIN_EXTRA = ["data/cli/", "data/mesh/mesh_sample.hpp"]

@@ -1,5 +1,6 @@
 #include "data/core/point_cloud.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -66,8 +67,9 @@ void reserve_if(V& v, size_t n) {
   if (!v.empty()) v.reserve(n);
 }
 template <class V>
-void subset_col(const V& src, V& dst, const std::vector<size_t>& idx) {
+void subset_col(const V& src, V& dst, const std::vector<size_t>& idx, size_t capacity) {
   if (src.empty()) return;
+  dst.reserve(std::max(capacity, idx.size()));
   dst.resize(idx.size());
   for (size_t i = 0; i < idx.size(); ++i) dst[i] = src[idx[i]];
 }
@@ -144,14 +146,15 @@ PointCloud PointCloud::empty_like() const {
   return out;
 }
 
-PointCloud PointCloud::subset(const std::vector<size_t>& idx) const {
+PointCloud PointCloud::subset(const std::vector<size_t>& idx, size_t capacity) const {
   PointCloud out = empty_like();
+  out.xyz.reserve(std::max(capacity, idx.size()));
   out.xyz.resize(idx.size());
   for (size_t i = 0; i < idx.size(); ++i) out.xyz[i] = xyz[idx[i]];
-#define X(c) subset_col(c, out.c, idx);
+#define X(c) subset_col(c, out.c, idx, capacity);
   TERRASEG_FOR_EACH_COLUMN(X)
 #undef X
-  for (size_t k = 0; k < extra.size(); ++k) subset_col(extra[k].values, out.extra[k].values, idx);
+  for (size_t k = 0; k < extra.size(); ++k) subset_col(extra[k].values, out.extra[k].values, idx, capacity);
   return out;
 }
 

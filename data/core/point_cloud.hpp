@@ -132,7 +132,8 @@ struct PointCloud {
   void resize(size_t n);
   void reserve(size_t n);
   // Copy of the points at `indices`, all columns, same origin/CRS/header.
-  PointCloud subset(const std::vector<size_t>& indices) const;
+  // `capacity`: room reserved in every column (say, for an append to follow).
+  PointCloud subset(const std::vector<size_t>& indices, size_t capacity = 0) const;
   // Appends `other` (re-expressed in this cloud's origin). Columns present in
   // either become present in both (missing entries zero). Extra dims by name.
   void append(const PointCloud& other);

@@ -16,6 +16,7 @@
 #include <Eigen/Core>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <nanoflann.hpp>
 #include <string>
@@ -102,6 +103,16 @@ class PointKdTree {
   bool nearest(const Point& q, size_t& idx, Scalar& d2) const {
     if (size() == 0) return false;
     return tree_.knnSearch(q.data(), 1, &idx, &d2) == 1;
+  }
+  // The nearest point if its squared distance is at most max_d2 (the same
+  // point nearest() finds); the bound prunes the search from the start.
+  bool nearest_within(const Point& q, Scalar max_d2, size_t& idx, Scalar& d2) const {
+    if (size() == 0) return false;
+    nanoflann::KNNResultSet<Scalar, size_t> result(1);
+    result.init(&idx, &d2);
+    d2 = std::nextafter(max_d2, std::numeric_limits<Scalar>::infinity());  // worst distance so far: accepts d2 == max_d2
+    tree_.findNeighbors(result, q.data(), nanoflann::SearchParams());
+    return result.size() == 1;
   }
 
  private:

@@ -250,10 +250,13 @@ class LasReader final : public PointReader {
     if (got != buf_.size())
       throw Error(path_, "file is truncated: point " + std::to_string(next_ + got / rec_len_) + " of " +
                              std::to_string(count_) + " is missing");
-    const uint8_t* p = buf_.data();
     const double sx = hdr_.prototype.las.scale.x(), sy = hdr_.prototype.las.scale.y(),
                  sz = hdr_.prototype.las.scale.z();
-    for (size_t i = 0; i < n; ++i, p += rec_len_) {
+    // Records decode independently: in parallel, each into its own slot.
+#pragma omp parallel for schedule(static)
+    for (long ii = 0; ii < long(n); ++ii) {
+      const size_t i = size_t(ii);
+      const uint8_t* p = buf_.data() + i * rec_len_;
       const size_t j = at + i;
       c.las_grid[j] = {ld<int32_t>(p), ld<int32_t>(p + 4), ld<int32_t>(p + 8)};
       c.xyz[j] = Eigen::Vector3f(static_cast<float>((int64_t(c.las_grid[j][0]) - o_[0]) * sx),

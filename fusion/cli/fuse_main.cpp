@@ -8,6 +8,7 @@
 // their ground from the segmentation model (ground.source: auto / model).
 #include <string>
 
+#include "data/core/allocator.hpp"
 #include "data/core/output_paths.hpp"
 #include "data/cli/cli_util.hpp"
 #include "data/core/error.hpp"
@@ -21,6 +22,7 @@ using namespace terraseg;
 
 int main(int argc, char** argv) {
   terraseg::enable_mesh_inputs();  // mesh inputs are sampled to points
+  terraseg::keep_freed_buffers_for_reuse(size_t(1) << 30);
   return cli::run("terraseg-fuse", [&]() {
     CLI::App app("terraseg-fuse: fuse a UAV point cloud into a city point cloud (configs/fuse.yaml lists every option)");
     cli::CommonOptions common;

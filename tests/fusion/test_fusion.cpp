@@ -3,10 +3,12 @@
 // bowl, merge leaves no city point inside the footprint, bad pairs fail clearly.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <random>
 
 #include "data/core/error.hpp"
@@ -172,6 +174,118 @@ TEST(Footprint, HullContainsAndDistance) {
   EXPECT_FALSE(f.in_border_band(5, 5, 2));
   EXPECT_TRUE(f.contains_buffered(11, 5, 2));
   EXPECT_TRUE(Footprint::from_points({{0, 0}, {1, 1}}).empty());
+}
+
+TEST(Footprint, HullOfManyPointsIsTheConvexPolygonTheyFill) {
+  // A convex heptagon's vertices among 20,000 points inside it (some on its
+  // edges): the hull is the heptagon, counter-clockwise from its lowest-x vertex.
+  std::vector<Eigen::Vector2d> poly;
+  for (int k = 0; k < 7; ++k) {
+    const double a = 2 * M_PI * k / 7 + 0.3;
+    poly.emplace_back(40 * std::cos(a) + 3 * k, 25 * std::sin(a));
+  }
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<Eigen::Vector2d> pts;
+  for (int i = 0; i < 20000; ++i) {
+    // A random point of a random fan triangle (vertex 0, k, k+1), or of an edge.
+    int k = 1 + int(u(rng) * 5);
+    double s = u(rng), t = u(rng);
+    if (s + t > 1) s = 1 - s, t = 1 - t;
+    if (i % 10 == 0) k = 2 + i % 4, t = 0;  // on a diagonal (0, k): inside
+    pts.push_back(poly[0] + s * (poly[size_t(k)] - poly[0]) + t * (poly[size_t(k) + 1] - poly[0]));
+  }
+  for (const auto& v : poly) pts.insert(pts.begin() + long(pts.size() / 2), v);
+  const Footprint f = Footprint::from_points(pts);
+  ASSERT_EQ(f.hull().size(), 7u);
+  size_t first = 0;
+  for (size_t k = 1; k < 7; ++k)
+    if (poly[k].x() < poly[first].x()) first = k;
+  for (size_t k = 0; k < 7; ++k) EXPECT_EQ(f.hull()[k], poly[(first + k) % 7]) << k;
+  for (size_t i = 0; i < pts.size(); i += 97) EXPECT_TRUE(f.contains_buffered(pts[i].x(), pts[i].y(), 1e-9));
+  EXPECT_FALSE(f.contains_buffered(200, 0, 5));
+  EXPECT_TRUE(f.contains_buffered(f.max().x() + 4, 0.5 * (f.min().y() + f.max().y()), 50));
+}
+
+TEST(VoxelDownsample, CentroidsInTheOrderOfEachVoxelsFirstPoint) {
+  // 50,000 points in 2,000 x 3 x 3 voxels (the table grows several times),
+  // negative coordinates included, against a plain map.
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> ux(-300, 700), uyz(-1.4, 1.4);
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 50000; ++i) pts.emplace_back(ux(rng), uyz(rng), uyz(rng) + 100);
+  const double voxel = 0.5;
+  std::map<std::array<int64_t, 3>, size_t> slot;
+  std::vector<Eigen::Vector3d> sum;
+  std::vector<double> count;
+  for (const auto& p : pts) {
+    const std::array<int64_t, 3> k{int64_t(std::floor(p.x() / voxel)), int64_t(std::floor(p.y() / voxel)),
+                                   int64_t(std::floor(p.z() / voxel))};
+    auto [it, fresh] = slot.emplace(k, sum.size());
+    if (fresh) {
+      sum.emplace_back(0, 0, 0);
+      count.push_back(0);
+    }
+    sum[it->second] += p;
+    count[it->second] += 1;
+  }
+  const std::vector<Eigen::Vector3d> got = voxel_downsample(pts, voxel);
+  ASSERT_EQ(got.size(), sum.size());
+  for (size_t s = 0; s < got.size(); ++s) EXPECT_EQ(got[s], sum[s] / count[s]) << s;
+  EXPECT_EQ(voxel_downsample(pts, 0).size(), pts.size());
+}
+
+TEST(Icp, BoundedNearestIsTheNearestWithinTheBound) {
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> u(0, 20);
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 3000; ++i) pts.emplace_back(u(rng), u(rng), 0.1 * u(rng));
+  const IcpTarget t(pts);
+  for (int q = 0; q < 2000; ++q) {
+    const Eigen::Vector3d x(u(rng) * 1.5 - 5, u(rng) * 1.5 - 5, u(rng) - 5);
+    size_t j, k;
+    double d2, e2;
+    ASSERT_TRUE(t.nearest(x, j, d2));
+    const double bound = 0.5 * u(rng) * u(rng);
+    const bool found = t.nearest_within(x, bound, k, e2);
+    EXPECT_EQ(found, d2 <= bound) << q;
+    if (found) {
+      EXPECT_EQ(k, j);
+      EXPECT_EQ(e2, d2);
+    }
+    ASSERT_TRUE(t.nearest_within(x, d2, k, e2)) << "a point exactly at the bound is accepted";
+    EXPECT_EQ(k, j);
+  }
+}
+
+TEST(GroundStep, DenseCellsUseAnEvenStrideOfTheirPoints) {
+  // City ground z = 0 under UAV ground points: cell (0, 0) holds 100 points,
+  // cell (1, 0) 10. With max_per_cell 16 the dense cell keeps 16 of its
+  // points, spread over its order (the gap is the UAV z of point i, so the
+  // median shows which were used); the sparse cell is untouched.
+  std::vector<Eigen::Vector3d> city;
+  for (int i = -10; i <= 20; ++i)
+    for (int j = -10; j <= 10; ++j) city.emplace_back(0.5 * i, 0.5 * j, 0.0);
+  const GroundSurface surface(city, 8, 5.0);
+  std::vector<Eigen::Vector3d> uav;
+  for (int i = 0; i < 100; ++i) uav.emplace_back(0.1 + 0.008 * i, 0.5, i < 80 ? 0.01 * i : 5.0);
+  for (int i = 0; i < 10; ++i) uav.emplace_back(1.5, 0.5, 0.2);
+  const Footprint fp = Footprint::from_points({{-5, -5}, {10, -5}, {10, 5}, {-5, 5}});
+  const std::vector<GroundDiff> all = ground_differences(uav, surface, fp, 1.0);
+  const std::vector<GroundDiff> thin = ground_differences(uav, surface, fp, 1.0, 16);
+  ASSERT_EQ(all.size(), 2u);
+  ASSERT_EQ(thin.size(), 2u);
+  EXPECT_EQ(all[0].count, 100);
+  EXPECT_EQ(thin[0].count, 16);
+  // The stride keeps points 6, 12, 18, 24, 31, ..., 74 (gaps 0.06 .. 0.74) and 81, 87, 93, 99 (5.0):
+  // the median of those 16 is (0.49 + 0.56) / 2; of all 100 it is (0.49 + 0.50) / 2.
+  EXPECT_NEAR(thin[0].gap, 0.5 * (0.49 + 0.56), 1e-9);
+  EXPECT_NEAR(all[0].gap, 0.5 * (0.49 + 0.50), 1e-9);
+  EXPECT_EQ(thin[1].count, 10);
+  EXPECT_DOUBLE_EQ(thin[1].gap, all[1].gap);
+  const std::vector<GroundDiff> same = ground_differences(uav, surface, fp, 1.0, 100);
+  EXPECT_DOUBLE_EQ(same[0].gap, all[0].gap);
+  EXPECT_DOUBLE_EQ(same[0].x, all[0].x);
 }
 
 TEST(Georef, ProjectsKnownPointAndRefusesUnrelatedCrs) {
