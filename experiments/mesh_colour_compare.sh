@@ -2,15 +2,18 @@
 # Colour-aware (models/colour) vs colour-blind (models/default) checkpoint, and what
 # terraseg-infer picks by itself (model.colour: auto), on coloured and uncoloured data (issue 17):
 #   synthetic: aircraft- and UAV-style labelled PLY meshes of TEST_SEEDS (no training saw them:
-#     experiments/pretrain.sh used 101-102, experiments/mesh_colour.sh 101-105), through the mesh
-#     path: terraseg-mesh-sample at DENSITY pts/m2 -> terraseg-infer -> terraseg-eval by point and,
-#     with --mesh, by face area. "coloured": the mesh's colours; "uncoloured": the same scene
-#     sampled with --set color=none (no RGB fields);
+#     experiments/pretrain.sh used 101-102, experiments/mesh_colour.sh 101-104 and 106 up, its
+#     validation 105), through the mesh path: terraseg-mesh-sample at DENSITY pts/m2 ->
+#     terraseg-infer -> terraseg-eval by point and, with --mesh, by face area. "coloured": the
+#     mesh's colours; "uncoloured": the same scene sampled with --set color=none (no RGB fields);
+#     "points": terraseg-synth's own coloured point cloud of the same scene (its --output LAS,
+#     ASPRS codes), points only;
 #   real: labelled files without colour (REAL_PLAIN) and with colour (REAL_RGB), points only.
 # terraseg-infer runs once with its own choice (model.colour: auto; that run is also the row of the
 # checkpoint it chose: the run is deterministic) and once with the other checkpoint (--checkpoint).
 # Scores: weighted F1 over ground / building / tree (terraseg-eval; codes outside the class map
 # are not scored). Prints one markdown table, then the medians per data kind and checkpoint.
+# INFER_SET: extra terraseg-infer options of every run (e.g. "--set post.ground_components.floating=false").
 # Usage: experiments/mesh_colour_compare.sh [BUILD_DIR] [OUT_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,15 +21,16 @@ BUILD=${1:-build}
 OUT=${2:-experiments/out/mesh_colour_compare}
 BIN="$BUILD/bin"
 REAL=${REAL:-../shared/data/real}
-TEST_SEEDS=${TEST_SEEDS:-"21"}
+TEST_SEEDS=${TEST_SEEDS:-"21 22"}
 SIZE_M=${SIZE_M:-100}
 DENSITY=${DENSITY:-10}
 REAL_PLAIN=${REAL_PLAIN:-"montpellier/77055_627760.las toronto/ttp_2015.las"}
 REAL_RGB=${REAL_RGB:-"regions/pyrenees_698000_6259242.las rgb/lidarprod_870000_6618000.las"}
+INFER_SET=${INFER_SET:-}
 CFG=configs/mesh-sum.yaml
 [[ -f models/colour/model.yaml ]] || { echo "mesh_colour_compare: models/colour missing (experiments/mesh_colour.sh)" >&2; exit 1; }
 mkdir -p "$OUT"
-echo "machine: $(uptime)"
+echo "machine: $(uptime)${INFER_SET:+; terraseg-infer $INFER_SET}"
 wf1() { grep -E '^\| weighted avg' "$1" | sed -n "${2}p" | cut -d'|' -f5 | tr -d ' '; }
 rows="$OUT/rows.tsv"
 : > "$rows"
@@ -35,7 +39,8 @@ run_one() {  # run_one NAME INPUT MESH CK: infer (CK default, colour or auto) + 
   local pred="$OUT/${name}_$ck.las" ev="$OUT/${name}_$ck.eval.txt" log="$OUT/${name}_$ck.infer.txt"
   local c=() m=()
   [[ $ck != auto ]] && c=(--checkpoint "models/$ck")
-  nice -n 10 "$BIN/terraseg-infer" --input "$in" --output "$pred" "${c[@]}" --set threads=1 > "$log" 2>&1
+  # shellcheck disable=SC2086
+  nice -n 10 "$BIN/terraseg-infer" --input "$in" --output "$pred" "${c[@]}" --set threads=1 $INFER_SET > "$log" 2>&1
   [[ -n "$mesh" ]] && m=(--mesh-config "$CFG" --mesh "$mesh")
   "$BIN/terraseg-eval" --truth "$in" --pred "$pred" "${m[@]}" -q > "$ev"
   rm -f "$pred"
@@ -65,6 +70,7 @@ for s in $TEST_SEEDS; do
       --set color=none > /dev/null
     score "${st}_${s}_coloured" "synthetic coloured" "$d/coloured.las" "$d/scene.ply"
     score "${st}_${s}_uncoloured" "synthetic uncoloured" "$d/uncoloured.las" "$d/scene.ply"
+    score "${st}_${s}_points" "synthetic points" "$d/scene.las"
   done
 done
 for f in $REAL_PLAIN; do [[ -f "$REAL/$f" ]] && score "$(basename "$f" .las)" "real uncoloured" "$REAL/$f"; done
