@@ -179,19 +179,33 @@ bool data_normals(const std::vector<FieldObservation>& obs, const Stencils& st, 
       for (int b = 0; b < 16; ++b) row[(b / 4 - a / 4 + 3) * 7 + (b % 4 - a % 4 + 3)] += wa * st.wt[k][b];
     }
   }
+  // Every band entry, zero or not: the pattern is the same for every solve of a
+  // fit, so the factorisation's ordering is computed once (Factor).
   std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(size_t(n) * 49);
+  const int rows = n / st.stride;
   for (int p = 0; p < n; ++p)
-    for (int o = 0; o < 49; ++o)
-      if (band[size_t(p) * 49 + size_t(o)] != 0.0)
-        trip.emplace_back(p, p + (o / 7 - 3) * st.stride + (o % 7 - 3), band[size_t(p) * 49 + size_t(o)]);
+    for (int o = 0; o < 49; ++o) {
+      const int i = p % st.stride + o % 7 - 3, j = p / st.stride + o / 7 - 3;
+      if (i >= 0 && i < st.stride && j >= 0 && j < rows)
+        trip.emplace_back(p, j * st.stride + i, band[size_t(p) * 49 + size_t(o)]);
+    }
   N = Eigen::SparseMatrix<double>(n, n);
   N.setFromTriplets(trip.begin(), trip.end());
   return true;
 }
 
+// The sparse LDLT of one fit's normal equations: every solve of the fit has the
+// same pattern (the control band), so the fill-reducing ordering is analysed once.
+struct Factor {
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
+  bool analysed = false;
+};
+
 // Control coefficients from the data normals plus smoothness x the bending energy.
 Eigen::VectorXd solve_normals(Eigen::SparseMatrix<double> N, const Eigen::VectorXd& rhs,
-                              const Eigen::SparseMatrix<double>& DtD, double smoothness, bool pin_unsupported) {
+                              const Eigen::SparseMatrix<double>& DtD, double smoothness, bool pin_unsupported,
+                              Factor& factor) {
   const int n = int(N.rows());
   if (pin_unsupported) hold_unsupported(N);
   N += smoothness * DtD;
@@ -201,21 +215,27 @@ Eigen::VectorXd solve_normals(Eigen::SparseMatrix<double> N, const Eigen::Vector
   Eigen::SparseMatrix<double> I(n, n);
   I.setIdentity();
   N += I * (1e-9 * tr / n + 1e-15);
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(N);
-  if (solver.info() != Eigen::Success) throw Error("seam field", "the field's normal equations could not be factorised");
-  return solver.solve(rhs);
+  if (!factor.analysed) {
+    factor.ldlt.analyzePattern(N);
+    factor.analysed = true;
+  }
+  factor.ldlt.factorize(N);
+  if (factor.ldlt.info() != Eigen::Success)
+    throw Error("seam field", "the field's normal equations could not be factorised");
+  return factor.ldlt.solve(rhs);
 }
 
 // One weighted least-squares solve (observation weight x robust weight,
 // normalised, plus the bending energy) into the field's coefficients;
 // false when no observation has weight left.
 bool solve_weighted(const std::vector<FieldObservation>& obs, const Stencils& st, const std::vector<double>& robust,
-                    const Eigen::SparseMatrix<double>& DtD, double smoothness, bool pin_unsupported, SeamField& field) {
+                    const Eigen::SparseMatrix<double>& DtD, double smoothness, bool pin_unsupported, Factor& factor,
+                    SeamField& field) {
   const int n = int(DtD.rows());
   Eigen::SparseMatrix<double> N;
   Eigen::VectorXd rhs;
   if (!data_normals(obs, st, robust, n, [](size_t) { return true; }, N, rhs)) return false;
-  const Eigen::VectorXd c = solve_normals(std::move(N), rhs, DtD, smoothness, pin_unsupported);
+  const Eigen::VectorXd c = solve_normals(std::move(N), rhs, DtD, smoothness, pin_unsupported, factor);
   std::copy(c.data(), c.data() + n, field.coefficients().begin());
   return true;
 }
@@ -244,7 +264,7 @@ std::vector<int> spatial_folds(const std::vector<FieldObservation>& obs, const S
 // ones (a real warp) a sharper one.
 double select_smoothness(const std::vector<FieldObservation>& obs, const Stencils& st,
                          const std::vector<double>& robust, const Eigen::SparseMatrix<double>& DtD,
-                         const SeamFieldConfig& cfg, const SeamField& field) {
+                         const SeamFieldConfig& cfg, const SeamField& field, Factor& factor) {
   if (cfg.smoothness_select != "cv" || cfg.cv_steps <= 1) return cfg.smoothness;
   const int n = int(DtD.rows());
   const std::vector<int> fold = spatial_folds(obs, field, cfg.cv_folds);
@@ -267,7 +287,7 @@ double select_smoothness(const std::vector<FieldObservation>& obs, const Stencil
     SeamField g = field;
     for (int s = 0; s < cfg.cv_steps; ++s) {
       const Eigen::VectorXd c =
-          solve_normals(N, rhs, DtD, cfg.smoothness * std::pow(10.0, 0.5 * s), cfg.trend == "quadratic");
+          solve_normals(N, rhs, DtD, cfg.smoothness * std::pow(10.0, 0.5 * s), cfg.trend == "quadratic", factor);
       std::copy(c.data(), c.data() + n, g.coefficients().begin());
       for (size_t k = 0; k < obs.size(); ++k)
         if (fold[k] == f) {
@@ -408,9 +428,11 @@ SeamField fit_seam_field(const std::vector<FieldObservation>& obs_in, const Eige
   // have set the outliers aside.
   std::vector<double> robust(obs.size(), 1.0), resid(obs.size(), 0.0);
   double smoothness = cfg.smoothness;
+  Factor factor;
   for (int round = 0; round < cfg.robust_iterations; ++round) {
-    if (round == std::min(1, cfg.robust_iterations - 1)) smoothness = select_smoothness(obs, st, robust, DtD, cfg, field);
-    if (!solve_weighted(obs, st, robust, DtD, smoothness, cfg.trend == "quadratic", field)) break;
+    if (round == std::min(1, cfg.robust_iterations - 1))
+      smoothness = select_smoothness(obs, st, robust, DtD, cfg, field, factor);
+    if (!solve_weighted(obs, st, robust, DtD, smoothness, cfg.trend == "quadratic", factor, field)) break;
     for (size_t k = 0; k < obs.size(); ++k) resid[k] = obs[k].value - field.eval(obs[k].x, obs[k].y);
     if (round + 1 == cfg.robust_iterations) break;
     tukey_weights(resid, cfg.min_outlier_threshold, robust);
