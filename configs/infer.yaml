@@ -92,6 +92,8 @@ post:
     dtm_open: 16
     # metres: a ground point higher than this above the surface floats
     max_height: 0.5
+    # also run the floating test on points sampled from a mesh (a mesh input, or points with face_index)
+    floating_on_meshes: false
     # only ground points that model G calls ground with P(ground) below this can float (1 = every ground point; lower keeps confident ground on rough terrain)
     floating_p_max: 0.95
     # building/tree for relabelled points: 'model' = model S's output for the point's voxel (S runs on every voxel), 'nearest' = label of the nearest non-ground point

@@ -12,6 +12,12 @@
 
 namespace terraseg {
 
+PostprocessConfig post_for_input(const PostprocessConfig& cfg, bool sampled_from_mesh) {
+  PostprocessConfig post = cfg;
+  if (sampled_from_mesh && !post.ground_components.floating_on_meshes) post.ground_components.floating = false;
+  return post;
+}
+
 double thread_cpu_seconds() {
   timespec ts;
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);

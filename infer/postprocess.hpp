@@ -58,6 +58,10 @@ struct GroundComponentsConfig {
   // max_height 0.5; on rough unseen terrain (rgb/lidarprod) it keeps the confident ground the
   // height test alone rejected (experiments/infer_tune_floating.sh).
   double floating_p_max = 0.95;    // only ground points with P(ground) below this can float (1 = all)
+  // Off: points sampled from a mesh skip the floating test. Their ground is one continuous surface,
+  // and the test (tuned on LiDAR) called 4-8% of it non-ground on the synthetic photogrammetric test
+  // meshes; without it each of them scored 0.02-0.08 higher (experiments/mesh_colour_compare.sh).
+  bool floating_on_meshes = false;
   std::string s_decision = "model";  // "model" (model S output of the point's voxel) or "nearest"
   // Below this point density (all points per m² of occupied 5 m cells, measured per tile) the
   // connectivity cell grows with the point spacing (x sqrt(ref / density)) and min_points shrinks
@@ -86,6 +90,8 @@ struct GroundComponentsConfig {
       config::in_range<double>(0.0, 1000.0));
     v("max_height", max_height, "metres: a ground point higher than this above the surface floats",
       config::in_range<double>(0.0, 1000.0));
+    v("floating_on_meshes", floating_on_meshes,
+      "also run the floating test on points sampled from a mesh (a mesh input, or points with face_index)");
     v("floating_p_max", floating_p_max,
       "only ground points that model G calls ground with P(ground) below this can float (1 = every ground point; "
       "lower keeps confident ground on rough terrain)",
@@ -155,6 +161,10 @@ uint64_t crf_smooth(const PointCloud& cloud, bool use_rgb, double rgb_scale, Poi
                     const CrfConfig& cfg);
 uint64_t building_clean(const PointCloud& cloud, double rgb_scale, PointLabels& pl,
                         const BuildingCleanConfig& cfg, uint64_t* region_points = nullptr);
+
+// The post-processing for one input: points sampled from a mesh skip the
+// floating test unless ground_components.floating_on_meshes.
+PostprocessConfig post_for_input(const PostprocessConfig& cfg, bool sampled_from_mesh);
 
 // CPU seconds of the calling thread (step timings that other processes on the cores do not distort).
 double thread_cpu_seconds();

@@ -133,8 +133,16 @@ struct ColourScale {
 
 // Model S only sees G's non-ground voxels in "nonground" checkpoints, so it
 // has no decision for the voxels G called ground: use the neighbours then.
-PostprocessConfig effective_post(const CheckpointMeta& meta, const InferConfig& cfg) {
-  PostprocessConfig post = cfg.post;
+// Points sampled from a mesh: a mesh input, or terraseg-mesh-sample's output (extra dim face_index).
+bool sampled_from_mesh(const CloudHeader& h) {
+  return is_mesh_format(h.format) || h.prototype.find_extra("face_index") != nullptr ||
+         std::find(h.extra_names.begin(), h.extra_names.end(), "face_index") != h.extra_names.end();
+}
+
+PostprocessConfig effective_post(const CheckpointMeta& meta, const InferConfig& cfg, const CloudHeader& hdr) {
+  PostprocessConfig post = post_for_input(cfg.post, sampled_from_mesh(hdr));
+  if (cfg.post.ground_components.enabled && cfg.post.ground_components.floating && !post.ground_components.floating)
+    log::info("points sampled from a mesh: the floating-ground test is off (post.ground_components.floating_on_meshes)");
   if (meta.split_input != "all" && post.ground_components.enabled && post.ground_components.s_decision == "model") {
     post.ground_components.s_decision = "nearest";
     log::info("checkpoint's model S sees non-ground voxels only: ground components use the nearest-neighbour decision");
@@ -168,7 +176,7 @@ RunPlan plan_run(const std::string& input, PointReader& reader, const Hierarchy&
   if (hdr.point_count == 0) throw Error(input, "no points");
   RunPlan plan;
   plan.vcfg = inference_voxel_config(model, cfg);
-  plan.post = effective_post(model.meta(), cfg);
+  plan.post = effective_post(model.meta(), cfg, hdr);
   rep.points = hdr.point_count;
   plan.mxy = metres_per_unit(hdr.crs.horizontal_units);
   plan.mz = metres_per_unit(hdr.crs.vertical_units);

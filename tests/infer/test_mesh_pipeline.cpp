@@ -56,8 +56,9 @@ TEST(MeshPipeline, LabelledPlyWithoutTextureSampleInferLabelBack) {
   for (uint8_t k : pts.classification) truth_codes[k]++;
   for (int code : {2, 5, 6}) EXPECT_GT(truth_codes[code], 100u) << "SUM labels mapped to ASPRS code " << code;
 
-  r = run_binary("terraseg-infer", {"--input", d.file("points.las"), "--output", d.file("pred.las"), "--quiet"});
+  r = run_binary("terraseg-infer", {"--input", d.file("points.las"), "--output", d.file("pred.las")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("points sampled from a mesh: the floating-ground test is off"), std::string::npos) << r.err;
   PointCloud pred = read_cloud(d.file("pred.las"));
   ASSERT_EQ(pred.size(), pts.size());
   const ExtraDim* fi = pred.find_extra("face_index");

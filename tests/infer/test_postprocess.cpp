@@ -273,3 +273,15 @@ TEST(GroundComponents, SparseGroundIsNotBrokenIntoSmallComponents) {
   ground_components(c, b, cfg, rb);
   EXPECT_GT(rb.ground_small, c.size() * 9 / 10);
 }
+
+TEST(GroundComponents, MeshSamplesSkipTheFloatingTestUnlessAsked) {
+  PostprocessConfig cfg;
+  ASSERT_TRUE(cfg.ground_components.floating);
+  EXPECT_TRUE(post_for_input(cfg, false).ground_components.floating);
+  EXPECT_FALSE(post_for_input(cfg, true).ground_components.floating);
+  EXPECT_TRUE(post_for_input(cfg, true).ground_components.enabled) << "the small-component test stays";
+  cfg.ground_components.floating_on_meshes = true;
+  EXPECT_TRUE(post_for_input(cfg, true).ground_components.floating);
+  cfg.ground_components.floating = false;
+  EXPECT_FALSE(post_for_input(cfg, false).ground_components.floating);
+}
