@@ -377,6 +377,41 @@ GenOptions random_case(const PointCloud& src, double density, std::mt19937_64& r
 }
 
 // segmenter: the model's ground of both inputs (ground.source model), else the files' classes.
+// SWEEP_DEBUG: where the corrected UAV's z error sits, in one pass: mean per crop corner (within
+// 15 m of it), RMSE within 5 m of the crop edge and inside, RMSE per class of the truth (ground,
+// water, decks, roofs). hx, hy: half the crop's sides about `centre`.
+void print_z_error_by_place(const PointCloud& uc, const PointCloud& truth, const Eigen::Vector2d& centre, double hx,
+                            double hy) {
+  std::map<int, std::pair<double, size_t>> by_class;
+  double edge_ss = 0, inside_ss = 0, corner_sum[4] = {0, 0, 0, 0};
+  size_t edge_n = 0, inside_n = 0, corner_n[4] = {0, 0, 0, 0};
+  for (size_t i = 0; i < uc.size(); ++i) {
+    const Eigen::Vector3d t = truth.world(i);
+    const double dz = uc.world(i).z() - t.z();
+    if (truth.has_classification()) {
+      auto& a = by_class[truth.classification[i]];
+      a.first += dz * dz;
+      ++a.second;
+    }
+    const double dx = t.x() - centre.x(), dy = t.y() - centre.y();
+    const bool edge = std::min(hx - std::abs(dx), hy - std::abs(dy)) < 5.0;
+    (edge ? edge_ss : inside_ss) += dz * dz;
+    ++(edge ? edge_n : inside_n);
+    if (hx - std::abs(dx) <= 15 && hy - std::abs(dy) <= 15) {
+      const int q = (dx > 0) + 2 * (dy > 0);
+      corner_sum[q] += dz;
+      ++corner_n[q];
+    }
+  }
+  auto mean = [](double sum, size_t n) { return sum / double(std::max<size_t>(1, n)); };
+  std::fprintf(stderr, "debug: corner mean z error %.4f %.4f %.4f %.4f m\n", mean(corner_sum[0], corner_n[0]),
+               mean(corner_sum[1], corner_n[1]), mean(corner_sum[2], corner_n[2]), mean(corner_sum[3], corner_n[3]));
+  std::fprintf(stderr, "debug: z rmse within 5 m of the crop edge %.4f m (%zu points), inside %.4f m\n",
+               std::sqrt(mean(edge_ss, edge_n)), edge_n, std::sqrt(mean(inside_ss, inside_n)));
+  for (const auto& [cls, a] : by_class)
+    std::fprintf(stderr, "debug: class %3d: %7zu points, z rmse %.4f m\n", cls, a.second, std::sqrt(a.first / double(a.second)));
+}
+
 void run_case(SweepCase& c, const PointCloud& src, const FuseConfig& cfg, const GroundModel& segmenter) {
   Case k = make_case(src, nullptr, c.gen);
   c.floor_p95 = seam_of(k.truth, k.city, cfg).p95;
@@ -422,44 +457,7 @@ void run_case(SweepCase& c, const PointCloud& src, const FuseConfig& cfg, const 
       }
       std::fprintf(stderr, "debug: mean error %.3f %.3f %.3f m, yaw error %.4f deg\n", m.x(), m.y(), m.z(),
                    num / den * 180 / M_PI);
-      // z error by class of the truth (where the field is wrong: ground, water, decks, roofs).
-      std::map<int, std::pair<double, size_t>> zc;
-      for (size_t i = 0; i < uc.size() && k.truth.has_classification(); ++i) {
-        const double dz = uc.world(i).z() - k.truth.world(i).z();
-        auto& a = zc[k.truth.classification[i]];
-        a.first += dz * dz;
-        ++a.second;
-      }
-      double eb = 0, ei = 0;
-      size_t nb = 0, ni = 0;
-      const double hx = 0.5 * c.gen.crop_size[0], hy = 0.5 * c.gen.crop_size[1];
-      for (size_t i = 0; i < uc.size(); ++i) {
-        const Eigen::Vector3d t = k.truth.world(i);
-        const double dz = uc.world(i).z() - t.z();
-        const double edge = std::min(hx - std::abs(t.x() - k.centre.x()), hy - std::abs(t.y() - k.centre.y()));
-        (edge < 5.0 ? eb : ei) += dz * dz;
-        ++(edge < 5.0 ? nb : ni);
-      }
-      {
-        // Mean z error per quadrant-corner (within 15 m of a corner).
-        double cs[4] = {0, 0, 0, 0};
-        size_t cn[4] = {0, 0, 0, 0};
-        for (size_t i = 0; i < uc.size(); ++i) {
-          const Eigen::Vector3d t = k.truth.world(i);
-          const double dx = t.x() - k.centre.x(), dy = t.y() - k.centre.y();
-          if (hx - std::abs(dx) > 15 || hy - std::abs(dy) > 15) continue;
-          const int q = (dx > 0) + 2 * (dy > 0);
-          cs[q] += uc.world(i).z() - t.z();
-          ++cn[q];
-        }
-        std::fprintf(stderr, "debug: corner mean z error %.4f %.4f %.4f %.4f m\n", cs[0] / double(std::max<size_t>(1, cn[0])),
-                     cs[1] / double(std::max<size_t>(1, cn[1])), cs[2] / double(std::max<size_t>(1, cn[2])),
-                     cs[3] / double(std::max<size_t>(1, cn[3])));
-      }
-      std::fprintf(stderr, "debug: z rmse within 5 m of the crop edge %.4f m (%zu points), inside %.4f m\n",
-                   std::sqrt(eb / double(std::max<size_t>(1, nb))), nb, std::sqrt(ei / double(std::max<size_t>(1, ni))));
-      for (const auto& [cls, a] : zc)
-        std::fprintf(stderr, "debug: class %3d: %7zu points, z rmse %.4f m\n", cls, a.second, std::sqrt(a.first / double(a.second)));
+      print_z_error_by_place(uc, k.truth, k.centre, 0.5 * c.gen.crop_size[0], 0.5 * c.gen.crop_size[1]);
       for (const auto& rec : r.stages)
         std::fprintf(stderr, "debug: stage %-15s its %3d conv %d fit %.3f rmse %.3f %.3f s %s\n", rec.name.c_str(),
                      rec.icp.iterations, int(rec.icp.converged), rec.icp.fitness, rec.icp.rmse, rec.seconds, rec.note.c_str());

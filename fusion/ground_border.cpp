@@ -69,15 +69,14 @@ bool GroundSurface::height(double x, double y, double& z) const {
 namespace {
 // Which points a cell keeps when it holds more than max_per_cell: an even
 // stride through the cell's points in their order (all of them when
-// max_per_cell is 0 or the cell holds no more).
-template <class Key>
-std::vector<uint8_t> thin_per_cell(const std::vector<Eigen::Vector3d>& pts, const Key& key, size_t max_per_cell) {
-  std::vector<uint8_t> use(pts.size(), 1);
+// max_per_cell is 0 or the cell holds no more). keys[i]: point i's cell.
+std::vector<uint8_t> thin_per_cell(const std::vector<int64_t>& keys, size_t max_per_cell) {
+  std::vector<uint8_t> use(keys.size(), 1);
   if (max_per_cell == 0) return use;
   std::unordered_map<int64_t, std::pair<size_t, size_t>> seen;  // key -> (count, visited)
-  for (const auto& p : pts) ++seen[key(p.x(), p.y())].first;
-  for (size_t i = 0; i < pts.size(); ++i) {
-    auto& [count, visited] = seen[key(pts[i].x(), pts[i].y())];
+  for (int64_t k : keys) ++seen[k].first;
+  for (size_t i = 0; i < keys.size(); ++i) {
+    auto& [count, visited] = seen[keys[i]];
     if (count > max_per_cell) use[i] = (visited + 1) * max_per_cell / count > visited * max_per_cell / count;
     ++visited;
   }
@@ -91,12 +90,12 @@ std::vector<GroundDiff> ground_differences(const std::vector<Eigen::Vector3d>& u
     double sx = 0, sy = 0;
     std::vector<double> gaps;
   };
-  std::unordered_map<int64_t, Acc> cells;
-  auto key = [cell](double x, double y) {
-    int64_t i = int64_t(std::floor(x / cell)), j = int64_t(std::floor(y / cell));
-    return (i << 32) ^ (j & 0xffffffff);
-  };
-  const std::vector<uint8_t> use = thin_per_cell(uav_ground, key, max_per_cell);
+  std::vector<int64_t> keys(uav_ground.size());  // each point's cell
+  for (size_t i = 0; i < keys.size(); ++i) {
+    const int64_t ci = int64_t(std::floor(uav_ground[i].x() / cell)), cj = int64_t(std::floor(uav_ground[i].y() / cell));
+    keys[i] = (ci << 32) ^ (cj & 0xffffffff);
+  }
+  const std::vector<uint8_t> use = thin_per_cell(keys, max_per_cell);
   std::vector<double> gap(uav_ground.size(), std::nan(""));
 #pragma omp parallel for schedule(static)
   for (long i = 0; i < long(uav_ground.size()); ++i) {
@@ -104,9 +103,10 @@ std::vector<GroundDiff> ground_differences(const std::vector<Eigen::Vector3d>& u
     double z;
     if (use[size_t(i)] && city.height(p.x(), p.y(), z)) gap[size_t(i)] = p.z() - z;
   }
+  std::unordered_map<int64_t, Acc> cells;
   for (size_t i = 0; i < uav_ground.size(); ++i) {
     if (!std::isfinite(gap[i])) continue;
-    Acc& a = cells[key(uav_ground[i].x(), uav_ground[i].y())];
+    Acc& a = cells[keys[i]];
     a.sx += uav_ground[i].x();
     a.sy += uav_ground[i].y();
     a.gaps.push_back(gap[i]);

@@ -173,7 +173,7 @@ class VoxelSlots {
 std::vector<Eigen::Vector3d> voxel_downsample(const std::vector<Eigen::Vector3d>& pts, double voxel) {
   if (voxel <= 0 || pts.empty()) return pts;
   // Sums in point order per voxel; voxels in the order of their first point.
-  VoxelSlots slots(std::min<size_t>(pts.size(), pts.size() / 4 + 16));
+  VoxelSlots slots(pts.size() / 4 + 16);
   std::vector<Eigen::Vector3d> sum;
   std::vector<uint32_t> count;
   for (const auto& p : pts) {

@@ -136,17 +136,18 @@ constexpr double kUnsupportedHold = 10.0;
 // water or large roofs.
 void hold_unsupported(Eigen::SparseMatrix<double>& N) {
   const int n = int(N.rows());
+  const Eigen::VectorXd d = N.diagonal();
   double mean = 0;
   int m = 0;
   for (int i = 0; i < n; ++i)
-    if (N.coeff(i, i) > 0) {
-      mean += N.coeff(i, i);
+    if (d[i] > 0) {
+      mean += d[i];
       ++m;
     }
   mean /= std::max(1, m);
   std::vector<Eigen::Triplet<double>> hold;
   for (int i = 0; i < n; ++i)
-    if (N.coeff(i, i) < 1e-2 * mean) hold.emplace_back(i, i, kUnsupportedHold * mean);
+    if (d[i] < 1e-2 * mean) hold.emplace_back(i, i, kUnsupportedHold * mean);
   Eigen::SparseMatrix<double> H(n, n);
   H.setFromTriplets(hold.begin(), hold.end());
   N += H;
@@ -210,8 +211,9 @@ Eigen::VectorXd solve_normals(Eigen::SparseMatrix<double> N, const Eigen::Vector
   if (pin_unsupported) hold_unsupported(N);
   N += smoothness * DtD;
   // A tiny ridge keeps control points that no observation and no bending term pins down at 0.
+  const Eigen::VectorXd d = N.diagonal();
   double tr = 0;
-  for (int i = 0; i < n; ++i) tr += N.coeff(i, i);
+  for (int i = 0; i < n; ++i) tr += d[i];
   Eigen::SparseMatrix<double> I(n, n);
   I.setIdentity();
   N += I * (1e-9 * tr / n + 1e-15);

@@ -1,7 +1,5 @@
 #include "infer/runner.hpp"
 
-#include "data/core/subprocess.hpp"
-
 #include <omp.h>
 #include <unistd.h>
 
@@ -22,6 +20,7 @@
 #include "data/io/crs.hpp"
 #include "data/io/io.hpp"
 #include "data/core/log.hpp"
+#include "data/core/subprocess.hpp"
 #include "data/tiles/voxel.hpp"
 #include "infer/scratch.hpp"
 #include "infer/tile_planner.hpp"
@@ -135,8 +134,7 @@ struct ColourScale {
 // has no decision for the voxels G called ground: use the neighbours then.
 // Points sampled from a mesh: a mesh input, or terraseg-mesh-sample's output (extra dim face_index).
 bool sampled_from_mesh(const CloudHeader& h) {
-  return is_mesh_format(h.format) || h.prototype.find_extra("face_index") != nullptr ||
-         std::find(h.extra_names.begin(), h.extra_names.end(), "face_index") != h.extra_names.end();
+  return is_mesh_format(h.format) || h.prototype.find_extra("face_index") != nullptr;
 }
 
 PostprocessConfig effective_post(const CheckpointMeta& meta, const InferConfig& cfg, const CloudHeader& hdr) {
