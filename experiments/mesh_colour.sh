@@ -5,8 +5,9 @@
 #   1. terraseg-synth --mesh: labelled PLY meshes (SUM codes, face and vertex colours) of aircraft-
 #      and UAV-style scenes, training seeds TRAIN_SEEDS (each style sampled at 10 and 20 pts/m2 by
 #      turns from seed to seed),
-#      validation seed VAL_SEED; the test seeds of experiments/mesh_colour_compare.sh (21, 22)
-#      are not among them;
+#      plus UAV-style meshes only of UAV_SEEDS (default none; same density rule),
+#      validation seeds VAL_SEEDS (both styles, 10 pts/m2); the test seeds of
+#      experiments/mesh_colour_compare.sh (21, 22, 23) and mesh_tables.sh (31, 32) are not among them;
 #   2. terraseg-prepare straight from the meshes (--mesh-config configs/mesh-sum.yaml), and the real
 #      stores: with CROSS (default experiments/out/cross_region) those of experiments/cross_region.sh's
 #      fold "all", the training data of models/default (experiments/train_default.sh; it holds out
@@ -26,7 +27,8 @@ OUT=${2:-experiments/out/mesh_colour}
 BIN="$BUILD/bin"
 REAL=${REAL:-../shared/data/real}
 TRAIN_SEEDS=${TRAIN_SEEDS:-"101 102 103 104"}
-VAL_SEED=${VAL_SEED:-105}
+UAV_SEEDS=${UAV_SEEDS:-}
+VAL_SEEDS=${VAL_SEEDS:-105}
 SIZE_M=${SIZE_M:-100}
 EPOCHS=${EPOCHS:-5}
 MAX_TILES=${MAX_TILES:-64}
@@ -50,8 +52,12 @@ prep() {  # prep OUT.h5 MESH_CONFIG INPUT...
 t0=$(date +%s)
 train=()
 k=0
-for s in $TRAIN_SEEDS; do
-  for st in aircraft uav; do
+styles() {  # the styles of training seed $1
+  for s in $TRAIN_SEEDS; do [[ $s == "$1" ]] && { echo aircraft uav; return; }; done
+  echo uav
+}
+for s in $TRAIN_SEEDS $UAV_SEEDS; do
+  for st in $(styles "$s"); do
     cfg=configs/mesh-sum.yaml
     (( (k + k / 2) % 2 == 0 )) && cfg="$OUT/mesh-sum-10.yaml"  # each style: 10 and 20 by turns over the seeds
     k=$((k + 1))
@@ -72,9 +78,14 @@ else
     train+=(--data "$OUT/train_montpellier.h5")
   fi
 fi
-mesh aircraft "$VAL_SEED" "$OUT/val_aircraft.ply"
-mesh uav "$VAL_SEED" "$OUT/val_uav.ply"
-prep "$OUT/val.h5" "$OUT/mesh-sum-10.yaml" "$OUT/val_aircraft.ply" "$OUT/val_uav.ply"
+val=()
+for s in $VAL_SEEDS; do
+  for st in aircraft uav; do
+    mesh "$st" "$s" "$OUT/val_${st}_$s.ply"
+    val+=("$OUT/val_${st}_$s.ply")
+  done
+done
+prep "$OUT/val.h5" "$OUT/mesh-sum-10.yaml" "${val[@]}"
 echo "data: $(( $(date +%s) - t0 )) s, $(( ${#train[@]} / 2 )) training stores (${train[*]})"
 t1=$(date +%s)
 run="$OUT/run"

@@ -136,21 +136,39 @@ void cast_shadows(Mesh& m, const Grid& g) {
     if (dark[v]) m.colors[v] = m.colors[v].cwiseProduct(shade);
 }
 
-// Groups, the "label" property and face colours from the top at each cell centre.
+// The group a face shows. Steep faces (> kStepHeight of rise: the drape of a wall or a crown's
+// skirt down to the ground) belong to what stands up there, the top under their highest corner, as
+// an annotator labels a facade building; the others the top at their grid cell's centre. (The
+// centre alone made a wall "ground" or "building" by where the edge falls inside its cell, which the
+// mesh, the same vertices and colours either way, cannot show.)
+int group_of_face(const SynthScene& s, const std::vector<Car>& cars, const Grid& g, const Mesh& m, size_t f, int i,
+               int j) {
+  const double W = s.config().size_m;
+  const auto& t = m.faces[f];
+  const Eigen::Vector3f &p0 = m.vertices[t[0]], &p1 = m.vertices[t[1]], &p2 = m.vertices[t[2]];
+  const float lo = std::min({p0.z(), p1.z(), p2.z()});
+  const Eigen::Vector3f& top = p0.z() >= p1.z() && p0.z() >= p2.z() ? p0 : (p1.z() >= p2.z() ? p1 : p2);
+  const bool steep = top.z() - lo > kStepHeight;
+  const double x = steep ? double(top.x()) : std::min(W, (i + 0.5) * g.h);
+  const double y = steep ? double(top.y()) : std::min(W, (j + 0.5) * g.h);
+  const uint8_t cls = s.top(x, y).asprs;
+  const int grp = cls == 6 ? kBuilding : (cls == 5 ? kTree : kGround);
+  return grp == kGround && car_height(cars, x, y, 0.0, nullptr) > 0 ? kVehicle : grp;
+}
+
+// Groups, the "label" property (group_of_face) and face colours (the mean of their corners).
 void label_faces(const SynthScene& s, const std::vector<Car>& cars, const Grid& g, Mesh& m) {
-  const SynthConfig& c = s.config();
-  const bool sum = c.mesh_labels == "sum";
+  const bool sum = s.config().mesh_labels == "sum";
   m.groups.assign(kGroupNames, kGroupNames + 4);
   m.face_group.resize(m.faces.size());
   FaceProperty label{"label", std::vector<int32_t>(m.faces.size())};
   for (int j = 0; j + 1 < g.n; ++j)
     for (int i = 0; i + 1 < g.n; ++i) {
-      const double x = std::min(c.size_m, (i + 0.5) * g.h), y = std::min(c.size_m, (j + 0.5) * g.h);
-      const uint8_t cls = s.top(x, y).asprs;
-      int grp = cls == 6 ? kBuilding : (cls == 5 ? kTree : kGround);
-      if (grp == kGround && car_height(cars, x, y, 0.0, nullptr) > 0) grp = kVehicle;
       const size_t f = (size_t(j) * (g.n - 1) + i) * 2;
-      for (size_t k = f; k < f + 2; ++k) m.face_group[k] = grp, label.values[k] = label_code(grp, sum);
+      for (size_t k = f; k < f + 2; ++k) {
+        m.face_group[k] = group_of_face(s, cars, g, m, k, i, j);
+        label.values[k] = label_code(m.face_group[k], sum);
+      }
     }
   m.face_properties = {label};
   m.face_colors.resize(m.faces.size());

@@ -13,7 +13,8 @@
 //            sun (azimuth 225 deg, elevation 35 deg) is higher (mesh_shadows);
 //   holes    steep faces (facade drapes, under eaves and crowns; > 2 m of
 //            height in one face) left out at mesh_hole_fraction.
-// Faces: groups ground / building / tree / vehicle, the integer face property
+// Faces: groups ground / building / tree / vehicle (a steep face, wall or crown skirt, takes the
+// class under its highest corner, the others that at their cell's centre), the integer face property
 // "label" (mesh_labels: asprs 2/6/5/64 or sum 1/3/2/5), face colours (the mean
 // of their corners); vertex colours. Local coordinates around the scene's
 // world corner (origin_x, origin_y, origin_z).

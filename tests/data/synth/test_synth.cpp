@@ -221,3 +221,30 @@ TEST(Synth, PhotogrammetricMeshesWithLabelledFacesAndDefects) {
   }
   EXPECT_THROW(write_synth_mesh(sum_scene, dir.file("m.stl")), Error);
 }
+
+// A steep face (a wall or a crown's skirt, > 2 m of rise) is labelled what stands up there, the
+// class under its highest corner: never ground, and the class the scene has at that corner.
+TEST(Synth, MeshWallsTakeTheClassOfTheirTop) {
+  SynthConfig c = small("uav", 7, 60);
+  c.mesh_hole_fraction = 0;
+  SynthScene scene(c);
+  Mesh m = synth_surface_mesh(scene);
+  std::map<std::string, size_t> steep;
+  for (size_t f = 0; f < m.face_count(); ++f) {
+    const auto& t = m.faces[f];
+    const Eigen::Vector3f *hi = &m.vertices[t[0]], *lo = hi;
+    for (int k = 1; k < 3; ++k) {
+      const Eigen::Vector3f& p = m.vertices[t[k]];
+      if (p.z() > hi->z()) hi = &p;
+      if (p.z() < lo->z()) lo = &p;
+    }
+    if (hi->z() - lo->z() <= 2.0f) continue;
+    const std::string& g = m.groups[size_t(m.face_group[f])];
+    const uint8_t top = scene.top(hi->x(), hi->y()).asprs;
+    ASSERT_EQ(g, top == 6 ? "building" : top == 5 ? "tree" : "ground") << "face " << f;
+    steep[g]++;
+  }
+  EXPECT_GT(steep["building"], 100u);
+  EXPECT_GT(steep["tree"], 100u);
+  EXPECT_EQ(steep["ground"], 0u);
+}
