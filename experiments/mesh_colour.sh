@@ -78,20 +78,20 @@ else
     train+=(--data "$OUT/train_montpellier.h5")
   fi
 fi
-val=()
+val=()  # one store per mesh: the scenes share their coordinates, one store would overlay them
 for s in $VAL_SEEDS; do
   for st in aircraft uav; do
     mesh "$st" "$s" "$OUT/val_${st}_$s.ply"
-    val+=("$OUT/val_${st}_$s.ply")
+    prep "$OUT/val_${st}_$s.h5" "$OUT/mesh-sum-10.yaml" "$OUT/val_${st}_$s.ply"
+    val+=(--val "$OUT/val_${st}_$s.h5")
   done
 done
-prep "$OUT/val.h5" "$OUT/mesh-sum-10.yaml" "${val[@]}"
 echo "data: $(( $(date +%s) - t0 )) s, $(( ${#train[@]} / 2 )) training stores (${train[*]})"
 t1=$(date +%s)
 run="$OUT/run"
 resume=()
 [[ -f "$run/last/trainer_state.yaml" ]] && resume=(--resume)
-nice -n 10 "$BIN/terraseg-train" "${train[@]}" --val "$OUT/val.h5" --output "$run" --init "$INIT" \
+nice -n 10 "$BIN/terraseg-train" "${train[@]}" "${val[@]}" --output "$run" --init "$INIT" \
   --config experiments/pretrain.yaml --stage both --freeze none --set "epochs=$EPOCHS" \
   --set "max_tiles_per_epoch=$MAX_TILES" --set "lr=$LR" --set "stop_after=$STOP_AFTER" --set threads=1 --set "blind_features=$BLIND" "${resume[@]}"
 echo "train: $(( $(date +%s) - t1 )) s"

@@ -2,8 +2,8 @@
 # Colour-aware (models/colour) vs colour-blind (models/default) checkpoint, and what
 # terraseg-infer picks by itself (model.colour: auto), on coloured and uncoloured data (issue 17):
 #   synthetic: aircraft- and UAV-style labelled PLY meshes of TEST_SEEDS (no training saw them:
-#     experiments/pretrain.sh used 101-102, experiments/mesh_colour.sh 101-104 and 106 up, its
-#     validation 105), through the mesh path: terraseg-mesh-sample at DENSITY pts/m2 ->
+#     experiments/pretrain.sh used 101-102, experiments/mesh_colour.sh 101-104, 106-141 and 144-173,
+#     its validation 105, 142, 143), through the mesh path: terraseg-mesh-sample at DENSITY pts/m2 ->
 #     terraseg-infer -> terraseg-eval by point and, with --mesh, by face area. "coloured": the
 #     mesh's colours; "uncoloured": the same scene sampled with --set color=none (no RGB fields);
 #     "points": terraseg-synth's own coloured point cloud of the same scene (its --output LAS,
@@ -21,7 +21,7 @@ BUILD=${1:-build}
 OUT=${2:-experiments/out/mesh_colour_compare}
 BIN="$BUILD/bin"
 REAL=${REAL:-../shared/data/real}
-TEST_SEEDS=${TEST_SEEDS:-"21 22"}
+TEST_SEEDS=${TEST_SEEDS:-"21 22 23"}
 SIZE_M=${SIZE_M:-100}
 DENSITY=${DENSITY:-10}
 REAL_PLAIN=${REAL_PLAIN:-"montpellier/77055_627760.las toronto/ttp_2015.las"}
