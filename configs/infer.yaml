@@ -27,7 +27,7 @@ model:
 # voxel size that follows the measured point density (sparse files; not for catalogs)
 density:
   # voxelize sparse files at a coarser voxel size (cost follows points, not area)
-  enabled: false
+  enabled: true
   # pts/m^2 (of occupied cells) at or above which the checkpoint's voxel size is used; below it the voxel size grows by sqrt(reference_density / density)
   reference_density: 2
   # largest voxel size multiplier
@@ -92,6 +92,8 @@ post:
     dtm_open: 16
     # metres: a ground point higher than this above the surface floats
     max_height: 0.5
+    # height per metre the opened surface may climb (cone-shaped element): terrain up to this steep is kept, also at tile borders; 0 = flat square opening
+    floating_slope: 0
     # also run the floating test on points sampled from a mesh (a mesh input, or points with face_index)
     floating_on_meshes: false
     # only ground points that model G calls ground with P(ground) below this can float (1 = every ground point; lower keeps confident ground on rough terrain)

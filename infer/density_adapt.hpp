@@ -23,7 +23,10 @@ class PointReader;
 struct CloudHeader;
 
 struct DensityAdaptConfig {
-  bool enabled = false;  // off: the shipped checkpoint loses accuracy at other voxel sizes (RESULTS.md)
+  // On (2026-12-18): over the 16 region-held-out units of experiments/cross_region.sh, the fold models
+  // (trained with coarse copies: voxel_scales [1, 2, 4]) score a mean weighted F1 of 0.779 with it
+  // against 0.771 without; sparse/ 0.694 -> 0.892 (RESULTS.md, "Cross-region evaluation").
+  bool enabled = true;
   double reference_density = 2.0;  // pts/m^2 at or above which the checkpoint's voxel size is used
   double max_scale = 4.0;
   double step = 0.5;

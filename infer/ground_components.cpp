@@ -193,7 +193,11 @@ void drop_floating(const PointCloud& cloud, const PointLabels& pl, const GroundC
   if (!kept_ground_grid(cloud, g, cfg.dtm_cell, grid)) return;
   std::vector<float> surface = low_ground_heights(cloud, g, grid, cfg.cell_quantile);
   const float empty = std::numeric_limits<float>::infinity();
-  raster::opening(surface, grid.gx, grid.gy, std::max(0, int(std::round(cfg.dtm_open / cfg.dtm_cell / 2))), &empty);
+  const int radius = std::max(0, int(std::round(cfg.dtm_open / cfg.dtm_cell / 2)));
+  if (cfg.floating_slope > 0)
+    raster::opening_sloped(surface, grid.gx, grid.gy, radius, cfg.dtm_cell, cfg.floating_slope, &empty);
+  else
+    raster::opening(surface, grid.gx, grid.gy, radius, &empty);
   for (size_t k = 0; k < g.index.size(); ++k) {
     if (!g.keep[k]) continue;
     const auto& p = cloud.xyz[g.index[k]];

@@ -58,6 +58,9 @@ struct GroundComponentsConfig {
   // max_height 0.5; on rough unseen terrain (rgb/lidarprod) it keeps the confident ground the
   // height test alone rejected (experiments/infer_tune_floating.sh).
   double floating_p_max = 0.95;    // only ground points with P(ground) below this can float (1 = all)
+  // Height per metre the opened surface may climb (a cone-shaped structuring element): terrain up to
+  // this steep is not cut down, at a tile's upslope border either. 0 = the flat square opening.
+  double floating_slope = 0.0;
   // Off: points sampled from a mesh skip the floating test. Their ground is one continuous surface,
   // and the test (tuned on LiDAR) called 4-8% of it non-ground on the synthetic photogrammetric test
   // meshes; without it each of them scored 0.02-0.08 higher (experiments/mesh_colour_compare.sh).
@@ -90,6 +93,10 @@ struct GroundComponentsConfig {
       config::in_range<double>(0.0, 1000.0));
     v("max_height", max_height, "metres: a ground point higher than this above the surface floats",
       config::in_range<double>(0.0, 1000.0));
+    v("floating_slope", floating_slope,
+      "height per metre the opened surface may climb (cone-shaped element): terrain up to this steep is kept, "
+      "also at tile borders; 0 = flat square opening",
+      config::in_range<double>(0.0, 100.0));
     v("floating_on_meshes", floating_on_meshes,
       "also run the floating test on points sampled from a mesh (a mesh input, or points with face_index)");
     v("floating_p_max", floating_p_max,

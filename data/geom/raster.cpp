@@ -1,6 +1,8 @@
 #include "data/geom/raster.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <limits>
 
 namespace terraseg::raster {
@@ -52,6 +54,49 @@ void opening(std::vector<T>& grid, int cols, int rows, int radius, const T* skip
   window_extreme(grid, cols, rows, radius, Extreme::max, skip);
 }
 
+namespace {
+// One cone-element pass over the round window: min of (v + cost) or max of (v - cost).
+template <class T>
+void cone_pass(const std::vector<T>& in, std::vector<T>& out, int cols, int rows,
+               const std::vector<std::array<int, 3>>& offsets, const std::vector<T>& cost, Extreme op,
+               const T* skip) {
+  const T none = op == Extreme::min ? std::numeric_limits<T>::infinity() : -std::numeric_limits<T>::infinity();
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      T best = none;
+      for (size_t k = 0; k < offsets.size(); ++k) {
+        const int rr = r + offsets[k][0], cc = c + offsets[k][1];
+        if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) continue;
+        const T v = in[size_t(rr) * size_t(cols) + size_t(cc)];
+        if (skip && v == *skip) continue;
+        best = op == Extreme::min ? std::min(best, T(v + cost[k])) : std::max(best, T(v - cost[k]));
+      }
+      out[size_t(r) * size_t(cols) + size_t(c)] = best;
+    }
+}
+}  // namespace
+
+template <class T>
+void opening_sloped(std::vector<T>& grid, int cols, int rows, int radius, double cell, double slope,
+                    const T* skip) {
+  std::vector<std::array<int, 3>> offsets;
+  std::vector<T> cost;
+  for (int dr = -radius; dr <= radius; ++dr)
+    for (int dc = -radius; dc <= radius; ++dc)
+      if (dr * dr + dc * dc <= radius * radius) {
+        offsets.push_back({dr, dc, 0});
+        cost.push_back(T(slope * cell * std::sqrt(double(dr * dr + dc * dc))));
+      }
+  std::vector<T> eroded(grid.size());
+  cone_pass(grid, eroded, cols, rows, offsets, cost, Extreme::min, skip);
+  if (skip)
+    for (size_t k = 0; k < grid.size(); ++k)
+      if (grid[k] == *skip) eroded[k] = *skip;
+  cone_pass(eroded, grid, cols, rows, offsets, cost, Extreme::max, skip);
+}
+
+template void opening_sloped<float>(std::vector<float>&, int, int, int, double, double, const float*);
+template void opening_sloped<double>(std::vector<double>&, int, int, int, double, double, const double*);
 template void window_extreme<float>(std::vector<float>&, int, int, int, Extreme, const float*);
 template void window_extreme<double>(std::vector<double>&, int, int, int, Extreme, const double*);
 template void opening<float>(std::vector<float>&, int, int, int, const float*);

@@ -27,4 +27,15 @@ void window_extreme(std::vector<T>& grid, int cols, int rows, int radius, Extrem
 template <class T>
 void opening(std::vector<T>& grid, int cols, int rows, int radius, const T* skip = nullptr);
 
+// Opening with a cone-shaped structuring element of `slope` (height per metre;
+// cells `cell` metres apart, distances Euclidean, round window of `radius`
+// cells): min of (v + slope * d), then max of (that - slope * d). A surface
+// whose slope is at most `slope` is left unchanged, at the raster's border
+// too, while a raised block narrower than the window is cut down to about
+// slope * its half-width above its surroundings. slope = 0 is the flat
+// opening over the same round window. `skip` as in opening().
+template <class T>
+void opening_sloped(std::vector<T>& grid, int cols, int rows, int radius, double cell, double slope,
+                    const T* skip = nullptr);
+
 }  // namespace terraseg::raster

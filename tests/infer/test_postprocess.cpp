@@ -285,3 +285,42 @@ TEST(GroundComponents, MeshSamplesSkipTheFloatingTestUnlessAsked) {
   cfg.ground_components.floating = false;
   EXPECT_FALSE(post_for_input(cfg, false).ground_components.floating);
 }
+
+TEST(GroundComponents, SlopedOpeningKeepsASteepSlopeButNotARoof) {
+  // Ground rising 0.3 m per metre over a 40 x 40 m tile, a roof 8 x 8 m at 7 m on it (called ground).
+  PointCloud c;
+  PointLabels pl;
+  std::vector<uint8_t> truth;
+  auto add = [&](Eigen::Vector3f p, uint8_t t) {
+    c.xyz.push_back(p);
+    pl.label.push_back(kGround);
+    pl.p_ground.push_back(0.8f);
+    pl.p_building.push_back(t == kBuilding ? 0.9f : 0.5f);
+    truth.push_back(t);
+  };
+  for (float x = 0; x < 40; x += 0.5f)
+    for (float y = 0; y < 40; y += 0.5f) add({x, y, 0.3f * x}, kGround);
+  for (float x = 10; x < 18; x += 0.4f)
+    for (float y = 10; y < 18; y += 0.4f) add({x, y, 0.3f * x + 7.0f}, kBuilding);
+  auto run = [&](double slope, size_t& slope_floating, size_t& roof_floating) {
+    GroundComponentsConfig cfg;
+    cfg.floating_slope = slope;
+    PointLabels q = pl;
+    PostprocessReport rep;
+    ground_components(c, q, cfg, rep);
+    slope_floating = roof_floating = 0;
+    for (size_t i = 0; i < truth.size(); ++i)
+      if (q.label[i] != kGround) (truth[i] == kGround ? slope_floating : roof_floating)++;
+  };
+  size_t roof = 0;
+  for (uint8_t t : truth) roof += t == kBuilding;
+  size_t flat_slope, flat_roof, cone_slope, cone_roof;
+  run(0.0, flat_slope, flat_roof);
+  run(0.5, cone_slope, cone_roof);
+  // The flat 16 m opening cuts the upslope border of the tile down by up to 0.3 x 8 m: that ground floats.
+  EXPECT_GT(flat_slope, 500u);
+  EXPECT_EQ(flat_roof, roof);
+  // The cone of 0.5 m per metre keeps the whole slope and still takes the roof off the ground.
+  EXPECT_EQ(cone_slope, 0u);
+  EXPECT_EQ(cone_roof, roof);
+}

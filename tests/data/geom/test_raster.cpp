@@ -97,3 +97,55 @@ TEST(Raster, OpeningOverOccupiedCellsMatchesMinThenResetThenMax) {
   raster::opening(got, cols, rows, 1, &inf);
   EXPECT_EQ(got, want);
 }
+
+TEST(Raster, SlopedOpeningKeepsTerrainUpToItsSlopeAndCutsNarrowBlocks) {
+  // A ramp of 0.4 m per metre (cells 2 m apart), a 3 x 3 cell block 6 m high on it.
+  const int cols = 20, rows = 12;
+  const double cell = 2.0;
+  std::vector<double> ramp(size_t(cols) * rows);
+  for (int y = 0; y < rows; ++y)
+    for (int x = 0; x < cols; ++x) ramp[size_t(y) * cols + x] = 0.4 * cell * x;
+  // Cone of 0.5 per metre: the ramp is kept everywhere, its upslope border included.
+  std::vector<double> got = ramp;
+  raster::opening_sloped(got, cols, rows, 4, cell, 0.5, static_cast<const double*>(nullptr));
+  for (size_t k = 0; k < got.size(); ++k) EXPECT_NEAR(got[k], ramp[k], 1e-9) << "cell " << k;
+  // The flat opening cuts the upslope border down by up to slope * radius.
+  std::vector<double> flat = ramp;
+  raster::opening(flat, cols, rows, 4);
+  EXPECT_NEAR(flat[size_t(5) * cols + cols - 1], ramp[size_t(5) * cols + cols - 1] - 0.4 * cell * 4, 1e-9);
+  // The block is cut down to within slope * its half-width (plus the ramp) of the terrain.
+  std::vector<double> block = ramp;
+  for (int y = 4; y < 7; ++y)
+    for (int x = 8; x < 11; ++x) block[size_t(y) * cols + x] += 6.0;
+  raster::opening_sloped(block, cols, rows, 4, cell, 0.5, static_cast<const double*>(nullptr));
+  const size_t centre = size_t(5) * cols + 9;
+  EXPECT_LT(block[centre] - ramp[centre], 0.5 * cell * 2 + 1e-9);
+  EXPECT_GT(block[centre] - ramp[centre], 0.0);
+  // A steeper ramp than the cone is cut like by a flat opening at the border.
+  std::vector<double> steep(size_t(cols) * rows);
+  for (int y = 0; y < rows; ++y)
+    for (int x = 0; x < cols; ++x) steep[size_t(y) * cols + x] = 1.0 * cell * x;
+  std::vector<double> s2 = steep;
+  raster::opening_sloped(s2, cols, rows, 4, cell, 0.5, static_cast<const double*>(nullptr));
+  EXPECT_LT(s2[size_t(5) * cols + cols - 1], steep[size_t(5) * cols + cols - 1] - 1.0);
+}
+
+TEST(Raster, SlopedOpeningLeavesSkippedCellsOut) {
+  const float inf = std::numeric_limits<float>::infinity();
+  // Two flat patches at 0 and 10 m separated by empty cells: neither pulls the other down (as in
+  // opening(), the skipped cells come out with the max pass's values: nobody reads them).
+  const int cols = 9, rows = 3;
+  std::vector<float> g(size_t(cols) * rows, inf);
+  for (int y = 0; y < rows; ++y) {
+    for (int x = 0; x < 3; ++x) g[size_t(y) * cols + x] = 0.f;
+    for (int x = 6; x < 9; ++x) g[size_t(y) * cols + x] = 10.f;
+  }
+  std::vector<float> got = g;
+  raster::opening_sloped(got, cols, rows, 2, 1.0, 1.0, &inf);
+  for (int y = 0; y < rows; ++y) {
+    for (int x = 0; x < 3; ++x) EXPECT_FLOAT_EQ(got[size_t(y) * cols + x], 0.f);
+  }
+  // The higher patch is not pulled down by the lower one (out of its reach past the empty cells).
+  for (int y = 0; y < rows; ++y)
+    for (int x = 6; x < 9; ++x) EXPECT_FLOAT_EQ(got[size_t(y) * cols + x], 10.f);
+}
