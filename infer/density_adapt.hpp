@@ -8,6 +8,8 @@
 // tiles cover s^2 times the area in the same number of voxels):
 //   s = sqrt(reference_density / density), floored to steps of `step`,
 //   clamped to [1, max_scale]; s < 1 + step keeps the checkpoint's grid.
+// A checkpoint trained at one voxel size only (CheckpointMeta::voxel_scales,
+// e.g. models/dense_pretrained) is never adapted: the runner keeps s = 1.
 // The density is the points per m^2 of occupied `cell` x `cell` m cells
 // (one extra streamed pass), measured only when the header's points per m^2
 // of the bounding box is below reference_density (denser files cost nothing
@@ -52,6 +54,7 @@ struct DensityAdapt {
   double bbox_density = 0; // pts/m^2 of the bounding box
   double scale = 1;        // voxel size multiplier
   bool measured = false;
+  bool single_scale_checkpoint = false;  // a scale was measured but the checkpoint knows one grid only
 };
 
 // The scale for a density (pure; see the header comment).

@@ -70,7 +70,8 @@ std::string InferReport::summary() const {
     << ", post-processing " << seconds_post << " (hybrid " << post.seconds_hybrid << ", ground " << post.seconds_ground << ", refine " << post.seconds_refine << ", crf " << post.seconds_crf
     << ", clean " << post.seconds_clean << ")\n";
   s << "voxel size x" << density.scale << " (" << density.bbox_density << " pts/m^2 of the bounding box"
-    << (density.measured ? ", " + std::to_string(density.density) + " of occupied cells" : std::string()) << ")\n";
+    << (density.measured ? ", " + std::to_string(density.density) + " of occupied cells" : std::string())
+    << (density.single_scale_checkpoint ? "; not adapted: the checkpoint was trained at one voxel size" : "") << ")\n";
   s << "post: ground hybrid changed " << post.ground_hybrid
     << (hybrid_density >= 0 ? " (file " + std::to_string(hybrid_density) + " pts/m^2 of occupied 5 m cells)" : std::string())
     << ", ground->non-ground small " << post.ground_small << " floating " << post.ground_floating
@@ -185,6 +186,17 @@ RunPlan plan_run(const std::string& input, PointReader& reader, const Hierarchy&
   const Eigen::Vector2d fmin(bmin.x() * plan.mxy, bmin.y() * plan.mxy), fmax(bmax.x() * plan.mxy, bmax.y() * plan.mxy);
   if (!scope) {  // single files: density-adapted voxel size, whole-cloud PMF for post step 0
     rep.density = adapt_voxel_size(reader, hdr, bmin, bmax, plan.mxy, cfg.density, size_t(cfg.chunk_points));
+    if (rep.density.measured && rep.density.scale != 1.0 && model.meta().voxel_scales.size() < 2) {
+      rep.density.scale = 1.0;  // trained at one grid: other grids are not what it learned
+      rep.density.single_scale_checkpoint = true;
+    }
+    if (rep.density.scale != 1.0) {
+      std::ostringstream m;
+      m.precision(3);
+      m << "sparse input (" << rep.density.density << " pts/m^2 of occupied cells): voxel size x" << rep.density.scale
+        << " (density.enabled)";
+      log::info(m.str());
+    }
     plan.voxel_scale = rep.density.scale;
     plan.vcfg.voxel_size *= plan.voxel_scale;
     GroundHybridConfig& hybrid = plan.post.ground_hybrid;

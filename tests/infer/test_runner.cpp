@@ -451,3 +451,28 @@ TEST(Runner, DefaultCheckpointResolution) {
   const std::string d = default_checkpoint("terraseg-infer");
   EXPECT_NE(d.find("models/default"), std::string::npos) << d;
 }
+
+TEST(Runner, SparseInputIsVoxelizedCoarserOnlyByAMultiScaleCheckpoint) {
+  // 700 points on 70 x 50 m: 0.2 pts/m^2, so density.* asks for sqrt(2 / 0.2) = 3.16 -> x3.
+  test::TempDir dir;
+  write_cloud(scene(700, false), dir.file("sparse.las"));
+  InferConfig cfg = quiet_config();
+  ASSERT_TRUE(cfg.density.enabled);  // the default
+  Hierarchy single = make_model(dir, 7);  // voxel_scales [1]: trained at one grid
+  InferReport r1 = run_inference(dir.file("sparse.las"), dir.file("o1.las"), single, cfg);
+  EXPECT_TRUE(r1.density.measured);
+  EXPECT_EQ(r1.density.scale, 1.0);
+  EXPECT_TRUE(r1.density.single_scale_checkpoint);
+  CheckpointMeta meta = small_meta();
+  meta.voxel_scales = {1.0, 2.0, 4.0};
+  Hierarchy multi = make_model(dir, 8, meta);
+  InferReport r2 = run_inference(dir.file("sparse.las"), dir.file("o2.las"), multi, cfg);
+  EXPECT_EQ(r2.density.scale, 3.0);
+  EXPECT_FALSE(r2.density.single_scale_checkpoint);
+  EXPECT_LT(r2.tiles, r1.tiles);
+  EXPECT_EQ(read_cloud(dir.file("o2.las")).size(), 700u);
+  cfg.density.enabled = false;
+  InferReport r3 = run_inference(dir.file("sparse.las"), dir.file("o3.las"), multi, cfg);
+  EXPECT_EQ(r3.density.scale, 1.0);
+  EXPECT_EQ(r3.tiles, r1.tiles);
+}
