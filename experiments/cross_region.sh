@@ -36,7 +36,9 @@
 #   CONFIG          training config (default experiments/recipe.yaml)
 #   COARSE          voxel sizes of the coarse copies ("" = none)
 #   FOLDS           which folds (default "1 2 3 4")
-#   STEPS           which steps (default "prepare train shipped rf summary"; rf only with RF=1)
+#   STEPS           which steps (default "prepare train shipped rf summary"; rf only with RF=1);
+#                   "infer": only segment and score the held-out units again with the trained fold
+#                   models (their old predictions removed first), e.g. after an inference change
 #   SHIPPED=1       also score models/default on the same held-out units (SHIPPED_TRAINED_ON:
 #                   the units it was trained on; those rows are NOT held out for it and the
 #                   summary marks them; default: the 2026-12-12 checkpoint's montpellier minus
@@ -176,7 +178,11 @@ for k in $FOLDS; do
       --config "$CONFIG" --set "epochs=$EPOCHS" --set "max_tiles_per_epoch=$TILES" --set "threads=$THREADS" --quiet \
       "${resume[@]}"
   fi
-  if step train; then
+  if step infer; then
+    [[ -f "$fd/run/last/model.yaml" ]] || { echo "cross_region: fold $k is not trained ($fd/run/last)" >&2; exit 1; }
+    rm -rf "$fd/pred" "$fd/eval"
+  fi
+  if step train || step infer; then
     for u in ${FOLD[$k]}; do infer_unit "$fd/run/last" "$fd/pred/$u" "$fd/eval/$u.json" "$u"; done
   fi
 done
