@@ -50,8 +50,12 @@ ground:
 blue:
   # run the blue step (it is skipped anyway when RGB is absent or all zero)
   enabled: true
-  # non-ground points with blue below this (8-bit scale) are removed
+  # blue: remove blue < min_blue (published); excess_green: remove (2G-R-B)/(R+G+B) > min_excess_green (vegetation index, not fooled by red roofs or shadow; configs/annotate-mesh.yaml)
+  rule: "blue"
+  # non-ground points with blue below this (8-bit scale) are removed (rule blue)
   min_blue: 60
+  # non-ground points with excess green above this are removed (rule excess_green)
+  min_excess_green: 0.1
 # step 3: remove vertical and rough points
 shape:
   # neighbourhood of the verticality and roughness features

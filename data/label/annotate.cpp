@@ -65,6 +65,13 @@ uint64_t drop(AnnotateState& s, const std::vector<uint8_t>& flag, uint8_t code) 
   return n;
 }
 
+// (2G - R - B) / (R + G + B) of an 8-bit colour: the excess green vegetation index over
+// chromatic coordinates (0 for black), so shadow (all channels scaled) leaves it nearly unchanged.
+double excess_green(const std::array<uint8_t, 3>& q) {
+  const double sum = double(q[0]) + q[1] + q[2];
+  return sum > 0 ? (2.0 * q[1] - q[0] - q[2]) / sum : 0.0;
+}
+
 struct Dsu {
   std::vector<uint32_t> p;
   explicit Dsu(size_t n) : p(n) { std::iota(p.begin(), p.end(), 0u); }
@@ -161,7 +168,9 @@ void step_ground(AnnotateState& s, const GroundStepConfig& c, const ClassMap& cl
 
 void step_blue(AnnotateState& s, const BlueStepConfig& c) {
   StepReport r;
-  r.name = "2 blue < " + std::to_string(int(c.min_blue));
+  const bool exg = c.rule == "excess_green";
+  r.name = exg ? "2 blue step: excess green > " + std::to_string(c.min_excess_green).substr(0, 4)
+               : "2 blue < " + std::to_string(int(c.min_blue));
   r.input = s.candidates.size();
   const PointCloud& cloud = *s.cloud;
   if (!c.enabled) {
@@ -176,7 +185,10 @@ void step_blue(AnnotateState& s, const BlueStepConfig& c) {
   } else {
     auto c8 = rgb8(cloud);
     std::vector<uint8_t> flag(s.candidates.size());
-    for (size_t j = 0; j < s.candidates.size(); ++j) flag[j] = c8[s.candidates[j]][2] < c.min_blue;
+    for (size_t j = 0; j < s.candidates.size(); ++j) {
+      const auto& q = c8[s.candidates[j]];
+      flag[j] = exg ? excess_green(q) > c.min_excess_green : q[2] < c.min_blue;
+    }
     r.removed = drop(s, flag, kStepBlue);
     r.note = rgb_is_16bit(cloud) ? "16-bit colour scaled to 8 bits" : "colour values are 8-bit";
   }

@@ -3,7 +3,8 @@
 //   1 ground      from the input classification, or a classical ground filter
 //                 (progressive morphological by default, or cloth simulation)
 //   2 blue        non-ground points with blue < 60 (8-bit scale) are removed
-//                 (skipped, and reported, when RGB is absent or all zero)
+//                 (skipped, and reported, when RGB is absent or all zero); with
+//                 rule excess_green those with (2G-R-B)/(R+G+B) > 0.1 instead
 //   3 shape       of the points left, those with verticality > 0.5 or
 //                 roughness > 0.3 are removed (features over a `radius` sphere
 //                 among the step's input points, see data/features.hpp)
@@ -66,12 +67,21 @@ struct GroundStepConfig {
 
 struct BlueStepConfig {
   bool enabled = true;
+  std::string rule = "blue";
   double min_blue = 60;
+  double min_excess_green = 0.1;
   template <class V>
   void visit(V& v) {
     v("enabled", enabled, "run the blue step (it is skipped anyway when RGB is absent or all zero)");
-    v("min_blue", min_blue, "non-ground points with blue below this (8-bit scale) are removed",
+    v("rule", rule,
+      "blue: remove blue < min_blue (published); excess_green: remove (2G-R-B)/(R+G+B) > min_excess_green "
+      "(vegetation index, not fooled by red roofs or shadow; configs/annotate-mesh.yaml)",
+      config::one_of({"blue", "excess_green"}));
+    v("min_blue", min_blue, "non-ground points with blue below this (8-bit scale) are removed (rule blue)",
       config::in_range<double>(0.0, 256.0));
+    v("min_excess_green", min_excess_green,
+      "non-ground points with excess green above this are removed (rule excess_green)",
+      config::in_range<double>(-1.0, 2.0));
   }
 };
 

@@ -1,5 +1,6 @@
 // Every shipped configs/*.yaml is its binary's --help-config, byte for byte
-// (configs/classes.yaml, the class map, is checked in test_eval.cpp), and
+// (configs/classes.yaml, the class map, is checked in test_eval.cpp; configs/annotate-mesh.yaml,
+// a partial annotate config, in test_annotate.cpp), and
 // --help-config works without the binary's required arguments.
 #include <gtest/gtest.h>
 
@@ -44,7 +45,8 @@ TEST(Configs, NoShippedYamlIsLeftUntested) {
   std::set<std::string> untested;
   for (const auto& e : std::filesystem::directory_iterator(terraseg::test::source_dir() + "/configs")) {
     const std::string name = e.path().filename().string();
-    if (e.path().extension() == ".yaml" && name != "classes.yaml" && name != "mesh-sum.yaml" && !kShipped.count(name))
+    if (e.path().extension() == ".yaml" && name != "classes.yaml" && name != "mesh-sum.yaml" &&
+        name != "annotate-mesh.yaml" && !kShipped.count(name))
       untested.insert(name);
   }
   EXPECT_TRUE(untested.empty()) << "add to kShipped: " << *untested.begin();

@@ -91,6 +91,39 @@ TEST(Annotate, ColouredSceneWithPublishedDefaults) {
   EXPECT_GT(grown, 1000u);  // walls and the annex
 }
 
+// Photogrammetric colours (issue 17): a red-tile roof (blue 50) and walls, and crowns blurred
+// towards grey (blue 70), the roof's west half in shadow (all channels scaled).
+PointCloud mesh_coloured_scene() {
+  PointCloud c = scene(true);
+  for (size_t i = 0; i < c.size(); ++i) {
+    if (c.classification[i] == 6) c.rgb[i] = {170, 88, 50};
+    if (c.classification[i] == 5) c.rgb[i] = {90, 110, 70};
+    if (c.classification[i] != 2 && c.xyz[i].x() < 10)
+      for (auto& v : c.rgb[i]) v = uint16_t(v * 0.6);
+  }
+  return c;
+}
+
+TEST(Annotate, ExcessGreenRuleSeparatesRedRoofsFromGreyCrowns) {
+  PointCloud c = mesh_coloured_scene();
+  AnnotateConfig cfg;
+  cfg.ground.source = "classification";
+  // The published blue < 60 removes the roof and keeps the crowns: few house points are building.
+  AnnotateResult blue = annotate(c, cfg);
+  EXPECT_LT(count_if_cls(blue, c, 6, kBuilding), count_code(c, 6) / 2);
+  cfg.blue.rule = "excess_green";
+  AnnotateResult r = annotate(c, cfg);
+  EXPECT_EQ(count_if_cls(r, c, 6, kBuilding), count_code(c, 6));
+  EXPECT_EQ(count_if_cls(r, c, 5, kTree), count_code(c, 5));
+  bool seen = false;
+  for (const auto& s : r.report)
+    if (s.name == "2 blue step: excess green > 0.10") {
+      seen = true;
+      EXPECT_EQ(s.removed, count_code(c, 5));
+    }
+  EXPECT_TRUE(seen);
+}
+
 TEST(Annotate, SixteenBitColourIsScaled) {
   PointCloud c = scene(true);
   for (auto& v : c.rgb)
@@ -211,6 +244,28 @@ TEST(AnnotateCli, ExplainWritesFieldAndCounts) {
   size_t tree_ok = 0;
   for (size_t i = 0; i < c.size(); ++i) tree_ok += c.classification[i] == 5 && o.classification[i] == 5;
   EXPECT_EQ(tree_ok, count_code(c, 5));
+}
+
+// configs/annotate-mesh.yaml is a partial config (the colour rule for photogrammetric meshes):
+// it loads over the defaults and the binary runs the excess green rule with it.
+TEST(AnnotateCli, MeshConfigRunsTheExcessGreenRule) {
+  test::TempDir d;
+  PointCloud c = mesh_coloured_scene();
+  write_cloud(c, d.file("in.las"));
+  auto r = test::run_binary("terraseg-annotate",
+                            {"--input", d.file("in.las"), "--output", d.file("out.las"), "--config",
+                             test::source_dir() + "/configs/annotate-mesh.yaml", "--ground-from-classification",
+                             "--explain", "--quiet"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("| 2 blue step: excess green > 0.10 |"), std::string::npos) << r.out;
+  PointCloud o = read_cloud(d.file("out.las"));
+  size_t ok = 0;
+  for (size_t i = 0; i < c.size(); ++i) ok += o.classification[i] == c.classification[i];
+  EXPECT_EQ(ok, c.size());
+  r = test::run_binary("terraseg-annotate", {"--input", d.file("in.las"), "--output", d.file("o2.las"), "--set",
+                                             "blue.rule=green"});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("blue.rule"), std::string::npos) << r.err;
 }
 
 TEST(AnnotateCli, BadConfigsGiveClearErrors) {
