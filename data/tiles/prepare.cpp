@@ -57,7 +57,31 @@ struct FileInfo {
   bool colour = false;      // some RGB value non-zero
   double rgb_mul = 1.0;     // 257 for 8-bit values in 16-bit fields
   double mx = 1, mz = 1;    // metres per unit
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::max());  // xy footprint, metres
+  Eigen::Vector2d hi = -lo;
 };
+
+// Two inputs whose xy footprints overlap by more than half of the smaller one are overlaid in the one
+// scene of a call: right for pieces of one capture (ground and objects of one area), wrong for two
+// captures of a place or for synthetic scenes, which share local coordinates. Says so on stderr.
+void warn_overlapping_inputs(const std::vector<FileInfo>& files) {
+  int warned = 0;
+  for (size_t j = 1; j < files.size(); ++j)
+    for (size_t i = 0; i < j; ++i) {
+      const Eigen::Vector2d ei = files[i].hi - files[i].lo, ej = files[j].hi - files[j].lo;
+      const double smaller = std::min(ei.prod(), ej.prod());
+      const Eigen::Vector2d ov = (files[i].hi.cwiseMin(files[j].hi) - files[i].lo.cwiseMax(files[j].lo)).cwiseMax(0.0);
+      if (!(smaller > 0) || ov.prod() <= 0.5 * smaller) continue;
+      if (++warned > 3) {
+        log::warn("prepare: more inputs overlap (only the first 3 pairs are named)");
+        return;
+      }
+      log::warn(files[j].path + ": its footprint overlaps " + files[i].path + "'s by " +
+                std::to_string(int(std::lround(100.0 * ov.prod() / smaller))) +
+                "% of the smaller one; the inputs of one terraseg-prepare call are one scene, so their points are "
+                "overlaid (prepare separate captures, or synthetic scenes, into separate stores)");
+    }
+}
 
 class Scene {
  public:
@@ -88,6 +112,7 @@ class Scene {
           Eigen::Vector3d w = chunk.world(i);
           w.x() *= fi.mx, w.y() *= fi.mx, w.z() *= fi.mz;
           mn = mn.cwiseMin(w), mx = mx.cwiseMax(w);
+          fi.lo = fi.lo.cwiseMin(w.head<2>()), fi.hi = fi.hi.cwiseMax(w.head<2>());
         }
         if (chunk.has_rgb())
           for (const auto& c : chunk.rgb) rgb_max = std::max({rgb_max, c[0], c[1], c[2]});
@@ -112,6 +137,7 @@ class Scene {
         }
       }
     }
+    warn_overlapping_inputs(files_);
     total_ = index;
     min_ = mn, max_ = mx;
     z_ref_ = std::floor(mn.z());

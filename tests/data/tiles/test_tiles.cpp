@@ -248,6 +248,26 @@ TEST(Tiles, PrepareShardsSplitTheInputsByPoints) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("x.h5")));
 }
 
+TEST(Tiles, OverlappingInputsAreNamedAsOverlaidAndNeighboursAreNot) {
+  // Two scenes on the same coordinates (e.g. two terraseg-synth seeds) are overlaid by one call:
+  // terraseg-prepare says so, naming both files. A neighbouring tile (shifted by its width) is not.
+  test::TempDir dir;
+  write_cloud(make_scene(4, 40.0), dir.file("a.las"));
+  write_cloud(make_scene(5, 40.0), dir.file("b.las"));
+  PointCloud east = make_scene(6, 40.0);
+  east.origin.x() += 40.0;
+  write_cloud(east, dir.file("east.las"));
+  auto r = test::run_binary("terraseg-prepare", {"--quiet", "--set", "rotations=1", "--output", dir.file("ab.h5"),
+                                                 dir.file("a.las"), dir.file("b.las")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("b.las: its footprint overlaps"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("a.las's by"), std::string::npos) << r.err;
+  auto n = test::run_binary("terraseg-prepare", {"--quiet", "--set", "rotations=1", "--output", dir.file("ae.h5"),
+                                                 dir.file("a.las"), dir.file("east.las")});
+  ASSERT_EQ(n.exit_code, 0) << n.err;
+  EXPECT_EQ(n.err.find("overlaps"), std::string::npos) << n.err;
+}
+
 TEST(Tiles, ThinningIsSeededAndThins) {
   test::TempDir dir;
   PointCloud c = make_scene(4);
