@@ -31,7 +31,7 @@ density:
   # pts/m^2 (of occupied cells) at or above which the checkpoint's voxel size is used; below it the voxel size grows by sqrt(reference_density / density)
   reference_density: 2
   # largest voxel size multiplier
-  max_scale: 4
+  max_scale: 2.5
   # the multiplier is floored to multiples of this
   step: 0.5
   # metres: occupancy cells of the density measurement

@@ -16,11 +16,12 @@ BIN=${BIN:-build/bin}
 declare -A SET=(
   [default]=""
   [density_off]="--set density.enabled=false"
+  [density_max_4]="--set density.max_scale=4"
   [floating_slope_0.5]="--set post.ground_components.floating_slope=0.5"
   [floating_slope_1]="--set post.ground_components.floating_slope=1"
   [density_off+floating_slope_0.5]="--set density.enabled=false --set post.ground_components.floating_slope=0.5"
 )
-VARIANTS=${VARIANTS:-"default density_off floating_slope_0.5 floating_slope_1 density_off+floating_slope_0.5"}
+VARIANTS=${VARIANTS:-"default density_off density_max_4 floating_slope_0.5"}
 FROM=$(cd "$FOLDS_FROM" && pwd)
 echo "# $(date -u +%FT%TZ) git $(git rev-parse --short HEAD)$(git diff --quiet HEAD -- infer data || echo '+changes'), fold models of $FOLDS_FROM, load: $(uptime | sed 's/.*load average: //')"
 for v in $VARIANTS; do

@@ -26,11 +26,13 @@ struct CloudHeader;
 
 struct DensityAdaptConfig {
   // On (2026-12-18): over the 16 region-held-out units of experiments/cross_region.sh, the fold models
-  // (trained with coarse copies: voxel_scales [1, 2, 4]) score a mean weighted F1 of 0.779 with it
+  // (trained with coarse copies: voxel_scales [1, 2, 4]) score a mean weighted F1 of 0.782 with it
   // against 0.771 without; sparse/ 0.694 -> 0.892 (RESULTS.md, "Cross-region evaluation").
   bool enabled = true;
   double reference_density = 2.0;  // pts/m^2 at or above which the checkpoint's voxel size is used
-  double max_scale = 4.0;
+  // 2.5, not the recipe's largest trained scale 4: at x4 the fold models lost Savoie (0.06 pts/m^2;
+  // 0.965 at x2.5 -> 0.916), and no unit gained (experiments/cross_region_infer_variants.sh).
+  double max_scale = 2.5;
   double step = 0.5;
   double cell = 10.0;               // metres
   double scale = 0;                 // > 0: this scale, no measurement

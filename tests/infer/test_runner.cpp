@@ -453,7 +453,7 @@ TEST(Runner, DefaultCheckpointResolution) {
 }
 
 TEST(Runner, SparseInputIsVoxelizedCoarserOnlyByAMultiScaleCheckpoint) {
-  // 700 points on 70 x 50 m: 0.2 pts/m^2, so density.* asks for sqrt(2 / 0.2) = 3.16 -> x3.
+  // 700 points on 70 x 50 m: 0.2 pts/m^2, so density.* asks for sqrt(2 / 0.2) = 3.16 -> x3, clamped to x2.5.
   test::TempDir dir;
   write_cloud(scene(700, false), dir.file("sparse.las"));
   InferConfig cfg = quiet_config();
@@ -467,7 +467,7 @@ TEST(Runner, SparseInputIsVoxelizedCoarserOnlyByAMultiScaleCheckpoint) {
   meta.voxel_scales = {1.0, 2.0, 4.0};
   Hierarchy multi = make_model(dir, 8, meta);
   InferReport r2 = run_inference(dir.file("sparse.las"), dir.file("o2.las"), multi, cfg);
-  EXPECT_EQ(r2.density.scale, 3.0);
+  EXPECT_EQ(r2.density.scale, 2.5);
   EXPECT_FALSE(r2.density.single_scale_checkpoint);
   EXPECT_LT(r2.tiles, r1.tiles);
   EXPECT_EQ(read_cloud(dir.file("o2.las")).size(), 700u);
