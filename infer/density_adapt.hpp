@@ -8,6 +8,8 @@
 // tiles cover s^2 times the area in the same number of voxels):
 //   s = sqrt(reference_density / density), floored to steps of `step`,
 //   clamped to [1, max_scale]; s < 1 + step keeps the checkpoint's grid.
+// A checkpoint trained at one voxel size only (CheckpointMeta::voxel_scales,
+// e.g. models/dense_pretrained) is never adapted: the runner keeps s = 1.
 // The density is the points per m^2 of occupied `cell` x `cell` m cells
 // (one extra streamed pass), measured only when the header's points per m^2
 // of the bounding box is below reference_density (denser files cost nothing
@@ -23,9 +25,14 @@ class PointReader;
 struct CloudHeader;
 
 struct DensityAdaptConfig {
-  bool enabled = false;  // off: the shipped checkpoint loses accuracy at other voxel sizes (RESULTS.md)
+  // On (2026-12-18): over the 16 region-held-out units of experiments/cross_region.sh, the fold models
+  // (trained with coarse copies: voxel_scales [1, 2, 4]) score a mean weighted F1 of 0.782 with it
+  // against 0.771 without; sparse/ 0.694 -> 0.892 (RESULTS.md, "Cross-region evaluation").
+  bool enabled = true;
   double reference_density = 2.0;  // pts/m^2 at or above which the checkpoint's voxel size is used
-  double max_scale = 4.0;
+  // 2.5, not the recipe's largest trained scale 4: at x4 the fold models lost Savoie (0.06 pts/m^2;
+  // 0.965 at x2.5 -> 0.916), and no unit gained (experiments/cross_region_infer_variants.sh).
+  double max_scale = 2.5;
   double step = 0.5;
   double cell = 10.0;               // metres
   double scale = 0;                 // > 0: this scale, no measurement
@@ -49,6 +56,7 @@ struct DensityAdapt {
   double bbox_density = 0; // pts/m^2 of the bounding box
   double scale = 1;        // voxel size multiplier
   bool measured = false;
+  bool single_scale_checkpoint = false;  // a scale was measured but the checkpoint knows one grid only
 };
 
 // The scale for a density (pure; see the header comment).
