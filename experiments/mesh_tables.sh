@@ -122,6 +122,25 @@ grep -E '^\| 2 ' "$OUT/annotate_${FT_SEEDS%% *}_mesh.txt" "$OUT/annotate_${FT_SE
 "$BIN/terraseg-eval" "${truths[@]}" "${pubs[@]}" -q > "$OUT/eval_t2_published.txt"
 table "the three cities, $ANNOTATE_CFG vs truth:" "$OUT/eval_t2.txt"
 table "the three cities, published rules (blue < 60) vs truth:" "$OUT/eval_t2_published.txt"
+# The colour rule on real coloured data: rgb/lidarprod (aerial LiDAR with orthophoto colour; ground and
+# building classified, the rest class 1, scored here as tree: a proxy, class 1 is mostly vegetation).
+LIDARPROD=${LIDARPROD:-../shared/data/real/rgb/lidarprod_870000_6618000.las}
+if [[ -s "$LIDARPROD" ]]; then
+  printf 'tree: [1, 3, 4, 5]\n' > "$OUT/one_is_tree.yaml"
+  for rule in mesh published; do
+    c=(--config "$ANNOTATE_CFG")
+    [[ $rule == published ]] && c=()
+    nice -n 10 "$BIN/terraseg-annotate" --quiet "${c[@]}" --input "$LIDARPROD" --output "$OUT/lidarprod_$rule.las" \
+      --ground-from-classification
+    "$BIN/terraseg-eval" --truth "$LIDARPROD" --pred "$OUT/lidarprod_$rule.las" --classes "$OUT/one_is_tree.yaml" \
+      -q > "$OUT/eval_lidarprod_$rule.txt"
+  done
+  echo "real rgb/lidarprod (class 1 scored as tree): $ANNOTATE_CFG weighted F1 $(wf "$OUT/eval_lidarprod_mesh.txt" 1)" \
+    "($(f1s "$OUT/eval_lidarprod_mesh.txt")); published blue < 60: $(wf "$OUT/eval_lidarprod_published.txt" 1)" \
+    "($(f1s "$OUT/eval_lidarprod_published.txt"))"
+else
+  echo "real rgb/lidarprod: $LIDARPROD absent, skipped"
+fi
 read -r nchanged nscored < <(changed "$OUT/eval_t2.txt")
 ignored=$(grep -oE '\(([0-9]+) truth points ignored' "$OUT/eval_t2.txt" | grep -oE '[0-9]+' | head -1)
 echo "correction (truth for the annotation): $nchanged of $nscored scored points changed" \
