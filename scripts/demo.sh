@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # The README's first command: install + build, then the main job end to end:
 #   1. terraseg-synth   a synthetic labelled city (aircraft style, with RGB)
-#   2. terraseg-infer   segment it with the shipped default model (models/default)
+#   2. terraseg-infer   segment it with the shipped models, as a user would: without --checkpoint it picks
+#                       models/colour for this coloured scene (models/default for uncoloured input)
 #   3. terraseg-eval    the evaluation table (prediction vs the scene's labels)
 #   4. terraseg-render  a PNG of the result (top view, class colours) and of the errors
 # Outputs go to experiments/out/demo/ (git-ignored; or $DEMO_OUT). Options: DEMO_POINTS (default 400000),
 # DEMO_SEED (default 7), SKIP_BUILD=1 to reuse an existing build/, FULL_BUILD=1 for scripts/build.sh, BIN (default build/bin),
-# CKPT (default models/default).
+# CKPT (a checkpoint to use instead of terraseg-infer's own choice, e.g. models/default).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT="$(pwd)"
@@ -27,22 +28,22 @@ if [ "${SKIP_BUILD:-0}" != "1" ]; then
   fi
 fi
 BIN="${BIN:-$ROOT/build/bin}"
-CKPT="${CKPT:-$ROOT/models/default}"
+CKPT="${CKPT:-}"
 for b in terraseg-synth terraseg-infer terraseg-eval terraseg-render; do
   [ -x "$BIN/$b" ] || { echo "demo: $BIN/$b was not built" >&2; exit 1; }
 done
-if [ ! -f "$CKPT/model.yaml" ]; then
-  echo "demo: the checkpoint $CKPT is missing (models/default: see models/README.md)" >&2
-  exit 1
-fi
+if [ -n "$CKPT" ]; then NEED=("$CKPT"); else NEED=("$ROOT/models/default" "$ROOT/models/colour"); fi
+for c in "${NEED[@]}"; do
+  [ -f "$c/model.yaml" ] || { echo "demo: the checkpoint $c is missing (see models/README.md)" >&2; exit 1; }
+done
 mkdir -p "$OUT"
 
 echo "== 1/4 synthetic scene: $POINTS points, seed $SEED" >&2
 "$BIN/terraseg-synth" --output "$OUT/scene.las" --seed "$SEED" --style aircraft --points "$POINTS" --quiet
 
-echo "== 2/4 segmentation with $CKPT" >&2
+echo "== 2/4 segmentation (${CKPT:-terraseg-infer picks the checkpoint from the input: model.colour auto})" >&2
 T1=$(date +%s)
-"$BIN/terraseg-infer" --input "$OUT/scene.las" --output "$OUT/segmented.las" --checkpoint "$CKPT"
+"$BIN/terraseg-infer" --input "$OUT/scene.las" --output "$OUT/segmented.las" ${CKPT:+--checkpoint "$CKPT"}
 T2=$(date +%s)
 
 echo "== 3/4 evaluation (truth = the synthetic labels)" >&2
