@@ -45,7 +45,7 @@ double occupied_density(PointReader& reader, const Eigen::Vector3d& bmin, const 
 
 DensityAdapt adapt_voxel_size(PointReader& reader, const CloudHeader& hdr, const Eigen::Vector3d& bmin,
                               const Eigen::Vector3d& bmax, double mxy, const DensityAdaptConfig& cfg,
-                              size_t chunk_points) {
+                              size_t chunk_points, const std::vector<double>& trained_scales) {
   DensityAdapt d;
   const double area = std::max(1.0, (bmax.x() - bmin.x()) * (bmax.y() - bmin.y()) * mxy * mxy);
   d.bbox_density = double(hdr.point_count) / area;
@@ -58,6 +58,10 @@ DensityAdapt adapt_voxel_size(PointReader& reader, const CloudHeader& hdr, const
   d.density = occupied_density(reader, bmin, bmax, mxy, cfg.cell, chunk_points);
   d.measured = true;
   d.scale = voxel_scale_for(d.density, cfg);
+  if (d.scale != 1.0 && trained_scales.size() < 2) {  // trained at one grid: other grids are not what it learned
+    d.scale = 1.0;
+    d.single_scale_checkpoint = true;
+  }
   return d;
 }
 

@@ -9,13 +9,14 @@
 //   s = sqrt(reference_density / density), floored to steps of `step`,
 //   clamped to [1, max_scale]; s < 1 + step keeps the checkpoint's grid.
 // A checkpoint trained at one voxel size only (CheckpointMeta::voxel_scales,
-// e.g. models/dense_pretrained) is never adapted: the runner keeps s = 1.
+// e.g. models/dense_pretrained) is never adapted: s stays 1 (adapt_voxel_size).
 // The density is the points per m^2 of occupied `cell` x `cell` m cells
 // (one extra streamed pass), measured only when the header's points per m^2
 // of the bounding box is below reference_density (denser files cost nothing
 // and are unchanged: the occupied density is never below the bounding-box one).
 #pragma once
 #include <Eigen/Core>
+#include <vector>
 
 #include "data/core/config.hpp"
 
@@ -63,9 +64,10 @@ struct DensityAdapt {
 double voxel_scale_for(double density, const DensityAdaptConfig& cfg);
 
 // Decides the scale of one input; may stream it once (then rewinds it).
-// bmin/bmax: the input's bounds in its own units; mxy: metres per horizontal unit.
+// bmin/bmax: the input's bounds in its own units; mxy: metres per horizontal unit;
+// trained_scales: the checkpoint's voxel_scales (one entry: a measured scale is not applied).
 DensityAdapt adapt_voxel_size(PointReader& reader, const CloudHeader& hdr, const Eigen::Vector3d& bmin,
                               const Eigen::Vector3d& bmax, double mxy, const DensityAdaptConfig& cfg,
-                              size_t chunk_points);
+                              size_t chunk_points, const std::vector<double>& trained_scales);
 
 }  // namespace terraseg

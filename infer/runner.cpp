@@ -185,16 +185,13 @@ RunPlan plan_run(const std::string& input, PointReader& reader, const Hierarchy&
   file_bounds(reader, cfg.chunk_points, bmin, bmax);
   const Eigen::Vector2d fmin(bmin.x() * plan.mxy, bmin.y() * plan.mxy), fmax(bmax.x() * plan.mxy, bmax.y() * plan.mxy);
   if (!scope) {  // single files: density-adapted voxel size, whole-cloud PMF for post step 0
-    rep.density = adapt_voxel_size(reader, hdr, bmin, bmax, plan.mxy, cfg.density, size_t(cfg.chunk_points));
-    if (rep.density.measured && rep.density.scale != 1.0 && model.meta().voxel_scales.size() < 2) {
-      rep.density.scale = 1.0;  // trained at one grid: other grids are not what it learned
-      rep.density.single_scale_checkpoint = true;
-    }
+    rep.density = adapt_voxel_size(reader, hdr, bmin, bmax, plan.mxy, cfg.density, size_t(cfg.chunk_points),
+                                   model.meta().voxel_scales);
     if (rep.density.scale != 1.0) {
       std::ostringstream m;
       m.precision(3);
-      m << "sparse input (" << rep.density.density << " pts/m^2 of occupied cells): voxel size x" << rep.density.scale
-        << " (density.enabled)";
+      if (rep.density.measured) m << "sparse input (" << rep.density.density << " pts/m^2 of occupied cells): ";
+      m << "voxel size x" << rep.density.scale << (rep.density.measured ? " (density.enabled)" : " (density.scale)");
       log::info(m.str());
     }
     plan.voxel_scale = rep.density.scale;

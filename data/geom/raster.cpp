@@ -1,7 +1,6 @@
 #include "data/geom/raster.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <limits>
 
@@ -55,21 +54,27 @@ void opening(std::vector<T>& grid, int cols, int rows, int radius, const T* skip
 }
 
 namespace {
+// One offset of a cone-shaped structuring element and its height cost.
+template <class T>
+struct ConeTap {
+  int dr, dc;
+  T cost;
+};
+
 // One cone-element pass over the round window: min of (v + cost) or max of (v - cost).
 template <class T>
-void cone_pass(const std::vector<T>& in, std::vector<T>& out, int cols, int rows,
-               const std::vector<std::array<int, 3>>& offsets, const std::vector<T>& cost, Extreme op,
-               const T* skip) {
+void cone_pass(const std::vector<T>& in, std::vector<T>& out, int cols, int rows, const std::vector<ConeTap<T>>& taps,
+               Extreme op, const T* skip) {
   const T none = op == Extreme::min ? std::numeric_limits<T>::infinity() : -std::numeric_limits<T>::infinity();
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c) {
       T best = none;
-      for (size_t k = 0; k < offsets.size(); ++k) {
-        const int rr = r + offsets[k][0], cc = c + offsets[k][1];
+      for (const ConeTap<T>& t : taps) {
+        const int rr = r + t.dr, cc = c + t.dc;
         if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) continue;
         const T v = in[size_t(rr) * size_t(cols) + size_t(cc)];
         if (skip && v == *skip) continue;
-        best = op == Extreme::min ? std::min(best, T(v + cost[k])) : std::max(best, T(v - cost[k]));
+        best = op == Extreme::min ? std::min(best, T(v + t.cost)) : std::max(best, T(v - t.cost));
       }
       out[size_t(r) * size_t(cols) + size_t(c)] = best;
     }
@@ -79,20 +84,17 @@ void cone_pass(const std::vector<T>& in, std::vector<T>& out, int cols, int rows
 template <class T>
 void opening_sloped(std::vector<T>& grid, int cols, int rows, int radius, double cell, double slope,
                     const T* skip) {
-  std::vector<std::array<int, 3>> offsets;
-  std::vector<T> cost;
+  std::vector<ConeTap<T>> taps;
   for (int dr = -radius; dr <= radius; ++dr)
     for (int dc = -radius; dc <= radius; ++dc)
-      if (dr * dr + dc * dc <= radius * radius) {
-        offsets.push_back({dr, dc, 0});
-        cost.push_back(T(slope * cell * std::sqrt(double(dr * dr + dc * dc))));
-      }
+      if (dr * dr + dc * dc <= radius * radius)
+        taps.push_back({dr, dc, T(slope * cell * std::sqrt(double(dr * dr + dc * dc)))});
   std::vector<T> eroded(grid.size());
-  cone_pass(grid, eroded, cols, rows, offsets, cost, Extreme::min, skip);
+  cone_pass(grid, eroded, cols, rows, taps, Extreme::min, skip);
   if (skip)
     for (size_t k = 0; k < grid.size(); ++k)
       if (grid[k] == *skip) eroded[k] = *skip;
-  cone_pass(eroded, grid, cols, rows, offsets, cost, Extreme::max, skip);
+  cone_pass(eroded, grid, cols, rows, taps, Extreme::max, skip);
 }
 
 template void opening_sloped<float>(std::vector<float>&, int, int, int, double, double, const float*);
