@@ -17,8 +17,8 @@
 #        figures) and the east (test) half of sparse/ (reproduce.sh's Table 1), for the shipped
 #        model (experiments/train_default.sh); nothing scored
 # Recipe (the same for every fold and for the shipped model; CONFIG + the stores below):
-#   - every training unit of the fold, plus two synthetic scenes (terraseg-synth aircraft 10 pts/m^2
-#     and uav 25 pts/m^2, never held out); units labelled ground-only (isprs, rgb_autzen: their
+#   - every training unit of the fold, plus the synthetic scenes of SYNTH (terraseg-synth city: aircraft 10 pts/m^2
+#     and uav 25 pts/m^2; mountain: the same styles on steep rough terrain; never held out); units labelled ground-only (isprs, rgb_autzen: their
 #     objects are class 1 = ignored) are scored but never trained on (TRAIN_EXCLUDE);
 #   - stores at the checkpoint's 0.5 m grid: dense units 4 rotations, 40% of the copies thinned down
 #     to 3% of the points; sparse units (< 1 pts/m^2: SPARSE_UNITS) 1 rotation; tiles with fewer than
@@ -46,6 +46,13 @@
 #   RF=1            also run the random-forest baseline (../shared/tools/baseline/rf_peer.py,
 #                   python3-sklearn) on the same folds
 #   INFER_SET       extra terraseg-infer options (e.g. "--set threads=1" beside a training run)
+#   SYNTH           the synthetic training scenes (default all four: synth_air synth_uav, the city
+#                   scenes, and synth_mtn_air synth_mtn_uav, the mountain scenes; the folds of
+#                   2026-12-18 morning had only the first two)
+#   VOXEL_SET       voxel options of every store, which the checkpoints keep (default: the DTM
+#                   leaves out low outliers 5 m under their cell or neighbours, and the hag_steep
+#                   feature's DTM follows slopes up to 1.5; "" = the voxel defaults, as the folds of
+#                   2026-12-18 morning)
 #   BIN (build/bin), REAL (../shared/data/real), THREADS (1: torch threads of the training)
 # Outputs: OUT/stores/*.h5, OUT/fold<k>/{run,pred,eval}/, OUT/fold<k>/train_stores.txt (the fold's
 # --data list), OUT/shipped/, OUT/rf/, OUT/summary.md (per unit and fold: F1 per class where the
@@ -65,6 +72,8 @@ FOLDS=${FOLDS:-"1 2 3 4"}
 STEPS=${STEPS:-"prepare train shipped rf summary"}
 THREADS=${THREADS:-1}
 INFER_SET=${INFER_SET:-}
+VOXEL_SET=${VOXEL_SET-"--set voxel.dtm_low_outlier=5 --set voxel.dtm_steep_slope=1.5"}
+SYNTH=${SYNTH:-"synth_air synth_uav synth_mtn_air synth_mtn_uav"}
 TRAIN_EXCLUDE="isprs rgb_autzen"
 SPARSE_UNITS="sparse savoie pyrenees mississippi toronto"
 MIN_POINTS=${MIN_POINTS:-128}
@@ -100,6 +109,7 @@ prep_unit() {
   local fine="--set rotations=4 --set thin_probability=0.4 --set thin_keep_min=0.03"
   local coarse="--set rotations=4 --set thin_probability=0.8 --set thin_keep_min=0.005"
   if [[ $kind == sparse ]]; then fine="--set rotations=1"; coarse="--set rotations=1"; fi
+  fine="$fine $VOXEL_SET" coarse="$coarse $VOXEL_SET"
   local st="$OUT/stores/$name.h5"
   # shellcheck disable=SC2086
   [[ -s "$st" ]] || timed "prepare $name" "$BIN/terraseg-prepare" "$@" --output "$st" --quiet $fine \
@@ -124,8 +134,15 @@ if step prepare; then
     -o "$OUT/stores/synth_air.las"
   [[ -s "$OUT/stores/synth_uav.las" ]] || "$BIN/terraseg-synth" --quiet --seed 102 --style uav --size-m 160 \
     --set density_uav=25 -o "$OUT/stores/synth_uav.las"
-  prep_unit synth_air dense "$OUT/stores/synth_air.las"
-  prep_unit synth_uav dense "$OUT/stores/synth_uav.las"
+  # Mountain scenes (terrain_roughness: creased rock faces up to ~60 degrees, few buildings): ground
+  # that is steep and rough, which no city scene has (regions/corsica, regions/pyrenees).
+  [[ -s "$OUT/stores/synth_mtn_air.las" ]] || "$BIN/terraseg-synth" --quiet --seed 201 --style aircraft --size-m 200 \
+    --set terrain_amplitude=35 --set terrain_roughness=8 --set park_fraction=0.3 --set street_tree_fraction=0.3 \
+    -o "$OUT/stores/synth_mtn_air.las"
+  [[ -s "$OUT/stores/synth_mtn_uav.las" ]] || "$BIN/terraseg-synth" --quiet --seed 202 --style uav --size-m 160 \
+    --set density_uav=25 --set terrain_amplitude=20 --set terrain_roughness=10 --set park_fraction=0.3 \
+    --set street_tree_fraction=0.3 -o "$OUT/stores/synth_mtn_uav.las"
+  for s in $SYNTH; do prep_unit "$s" dense "$OUT/stores/$s.las"; done
   # The fine-tuning half of sparse/ (experiments/reproduce.sh's west half): what fold "all" trains on,
   # so that reproduce.sh's Table 1 (the shipped model on the east half) stays on data it never saw.
   [[ -s "$OUT/stores/sparse_west.las" ]] || "$BIN/terraseg-crop" -q --input "$REAL/${UNIT[sparse]}" \
@@ -162,7 +179,7 @@ for k in $FOLDS; do
   fine=() coarse=()
   units="$ALL_UNITS"
   if [[ $k == all ]]; then units="montpellier5 ${ALL_UNITS#montpellier }"; units=${units/ sparse / sparse_west }; fi
-  for u in $units synth_air synth_uav; do
+  for u in $units $SYNTH; do
     [[ " ${FOLD[$k]} $TRAIN_EXCLUDE " == *" $u "* ]] && continue
     for st in "$OUT/stores/$u.h5" $(for v in $COARSE; do echo "$OUT/stores/${u}_v$v.h5"; done); do
       grep -qx "tiles 0" "$st.txt" && continue  # e.g. mississippi: no tile has MIN_POINTS core points

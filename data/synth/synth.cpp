@@ -162,6 +162,8 @@ struct SynthScene::Impl {
   double W = 200;
   // terrain
   double ta[3], tl[3], tp[3], tdir[3];
+  static constexpr int kRough = 4;  // ridged short waves of terrain_roughness
+  double ra[kRough] = {}, rl[kRough] = {1, 1, 1, 1}, rp[kRough] = {}, rdir[kRough] = {};
   // streets: centre lines and widths (x = const roads, y = const roads)
   std::vector<double> road_x, road_wx, road_y, road_wy;
   std::vector<std::array<double, 4>> plazas;  // x0 y0 x1 y1 (paved)
@@ -180,6 +182,10 @@ struct SynthScene::Impl {
     for (int k = 0; k < 3; ++k) {
       double d = std::cos(tdir[k]) * x + std::sin(tdir[k]) * y;
       z += ta[k] * std::sin(2 * kPi * d / tl[k] + tp[k]);
+    }
+    for (int k = 0; k < kRough && ra[0] != 0; ++k) {  // creased crests and valleys: steep rock faces
+      double d = std::cos(rdir[k]) * x + std::sin(rdir[k]) * y;
+      z += ra[k] * (1 - 2 * std::fabs(std::sin(kPi * d / rl[k] + rp[k])));
     }
     return z;
   }
@@ -286,6 +292,15 @@ void SynthScene::Impl::make_terrain(Rng& rng) {
     tl[k] = (k == 0 ? rng.range(250, 500) : rng.range(90, 220));
     tp[k] = rng.range(0, 2 * kPi);
     tdir[k] = rng.range(0, kPi);
+  }
+  if (cfg.terrain_roughness <= 0) return;
+  // Its own generator: scenes without roughness keep every draw they had.
+  Rng rr(mix64(uint64_t(cfg.seed) ^ 0x7e11a1ULL));
+  for (int k = 0; k < kRough; ++k) {
+    ra[k] = cfg.terrain_roughness * rr.range(0.5, 1.0) / std::sqrt(double(kRough));
+    rl[k] = rr.range(12, 40);
+    rp[k] = rr.range(0, 2 * kPi);
+    rdir[k] = rr.range(0, kPi);
   }
 }
 

@@ -51,6 +51,7 @@ struct SynthConfig {
   double max_height = 45.0;                   // tallest tower (metres)
   double street_tree_fraction = 0.6;          // street sides with a tree row
   double terrain_amplitude = 3.0;             // metres
+  double terrain_roughness = 0.0;             // metres: ridged short waves (rock, cliffs); 0 = none
   double noise_uav = 0.03, noise_aircraft = 0.10;  // photogrammetric noise sigma (metres)
   double blur_aircraft = 1.2;                 // aircraft edge smoothing radius (metres)
   double mesh_cell = 1.0;                     // mesh grid spacing (metres)
@@ -84,6 +85,9 @@ struct SynthConfig {
       config::in_range(0.0, 1.0));
     v("terrain_amplitude", terrain_amplitude, "amplitude of the rolling terrain (metres)",
       config::in_range(0.0, 200.0));
+    v("terrain_roughness", terrain_roughness,
+      "amplitude of ridged short-wavelength (12-40 m) terrain waves: rocky, steep mountain ground (metres; 0 = none)",
+      config::in_range(0.0, 100.0));
     v("noise_uav", noise_uav, "uav photogrammetric noise sigma (metres)", config::in_range(0.0, 5.0));
     v("noise_aircraft", noise_aircraft, "aircraft photogrammetric noise sigma (metres)", config::in_range(0.0, 5.0));
     v("blur_aircraft", blur_aircraft, "aircraft: radius of the top-surface smoothing (metres)",

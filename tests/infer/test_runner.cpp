@@ -143,6 +143,7 @@ TEST(Runner, HaloPointsResolvedByOwningTileLikeTheWholeCloudVoxelizer) {
   cfg.post.ground_components.enabled = false;
   cfg.post.crf.enabled = false;
   cfg.post.building_clean.enabled = false;
+  cfg.post.ground_hybrid.enabled = false;  // post-processing would change labels the reference does not see
   run_inference(in, out, model, cfg);
   // Reference: whole cloud in memory, each point labelled by the tile whose core holds it.
   PointCloud ref = read_cloud(in);

@@ -304,3 +304,71 @@ TEST(Voxel, BackProjectionOnRealMontpellier) {
   std::printf("real montpellier/77055_627760.las back-projection agreement at %.2f m: %.4f\n", cfg.voxel_size, a);
   EXPECT_GE(a, 0.97);
 }
+
+namespace {
+// Ground points on z = f(x, y) over a size x size m square, `density` per m^2 (ASPRS 2).
+template <class F>
+PointCloud ground_surface(F f, double size, double density, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  PointCloud c;
+  c.origin = Eigen::Vector3d(700000, 6600000, 100);
+  for (size_t i = 0; i < size_t(density * size * size); ++i) {
+    double x = u(rng) * size, y = u(rng) * size;
+    c.xyz.emplace_back(float(x), float(y), float(f(x, y)));
+    c.classification.push_back(2);
+  }
+  return c;
+}
+// Mean |height| in metres of the ground voxels' `feature` (hag or hag_steep, signed log scale).
+double mean_ground_height(const std::vector<VoxelTile>& tiles, const std::string& feature) {
+  const int fh = voxel_feature_index(feature);
+  double s = 0;
+  size_t n = 0;
+  for (const auto& t : tiles)
+    for (size_t v = 0; v < t.num_voxels(); ++v)
+      if (t.labels[v] == kGround) s += std::expm1(std::fabs(t.feature(v, fh)) * std::log1p(50.f)), ++n;
+  return n ? s / n : -1;
+}
+}  // namespace
+
+TEST(Voxel, LowOutliersUnderTheTerrainAreLeftOutOfTheDtmWhenAsked) {
+  // Flat ground with 12 isolated returns 40 m below it (multipath noise, unclassified).
+  PointCloud c = ground_surface([](double, double) { return 0.0; }, 60, 4, 1);
+  for (int k = 0; k < 12; ++k) {
+    c.xyz.emplace_back(float(5 + 4.5 * k), float(7 + 3.7 * k), -40.f);
+    c.classification.push_back(1);
+  }
+  ClassMap cm;
+  VoxelConfig plain;
+  VoxelConfig robust;
+  robust.dtm_low_outlier = 5;
+  const double h_plain = mean_ground_height(voxelize_cloud(c, plain, &cm), "hag");
+  const double h_robust = mean_ground_height(voxelize_cloud(c, robust, &cm), "hag");
+  EXPECT_GT(h_plain, 1.0) << "the lowest-point DTM sinks around each noise return";
+  EXPECT_LT(h_robust, 0.2);
+}
+
+TEST(Voxel, HagSteepStaysOnASteepRidgeThatTheFlatOpeningCuts) {
+  // A ridge with flanks of slope 1.2 (50 degrees): the flat 20 m opening cuts its crest, the
+  // cone-shaped one of slope 1.5 keeps it; with dtm_steep_slope 0 the two features are equal.
+  PointCloud c = ground_surface([](double x, double) { return 30.0 - 1.2 * std::fabs(x - 30.0); }, 60, 4, 2);
+  ClassMap cm;
+  VoxelConfig cfg;
+  auto flat = voxelize_cloud(c, cfg, &cm);
+  EXPECT_DOUBLE_EQ(mean_ground_height(flat, "hag"), mean_ground_height(flat, "hag_steep"));
+  cfg.dtm_steep_slope = 1.5;
+  auto tiles = voxelize_cloud(c, cfg, &cm);
+  const double h = mean_ground_height(tiles, "hag"), hs = mean_ground_height(tiles, "hag_steep");
+  // Both sit ~1.2 m low on the flanks (the lowest point of a 2 m cell on slope 1.2); the flat
+  // opening also cuts the crest.
+  EXPECT_GT(h, 2.2) << "hag_steep " << hs;
+  EXPECT_LT(hs, 0.6 * h);
+  EXPECT_LT(hs, 1.6);
+}
+
+TEST(Voxel, DtmOptionsAreValidated) {
+  VoxelConfig cfg;
+  EXPECT_THROW(config::apply(cfg, YAML::Load("dtm_low_outlier: -1"), "bad.yaml"), Error);
+  EXPECT_THROW(config::apply(cfg, YAML::Load("dtm_steep_slope: 50"), "bad.yaml"), Error);
+}
