@@ -49,10 +49,6 @@
 #   SYNTH           the synthetic training scenes (default all four: synth_air synth_uav, the city
 #                   scenes, and synth_mtn_air synth_mtn_uav, the mountain scenes; the folds of
 #                   2026-12-18 morning had only the first two)
-#   VOXEL_SET       voxel options of every store, which the checkpoints keep (default: the DTM
-#                   leaves out low outliers 5 m under their cell or neighbours, and the hag_steep
-#                   feature's DTM follows slopes up to 1.5; "" = the voxel defaults, as the folds of
-#                   2026-12-18 morning)
 #   BIN (build/bin), REAL (../shared/data/real), THREADS (1: torch threads of the training)
 # Outputs: OUT/stores/*.h5, OUT/fold<k>/{run,pred,eval}/, OUT/fold<k>/train_stores.txt (the fold's
 # --data list), OUT/shipped/, OUT/rf/, OUT/summary.md (per unit and fold: F1 per class where the
@@ -72,7 +68,6 @@ FOLDS=${FOLDS:-"1 2 3 4"}
 STEPS=${STEPS:-"prepare train shipped rf summary"}
 THREADS=${THREADS:-1}
 INFER_SET=${INFER_SET:-}
-VOXEL_SET=${VOXEL_SET-"--set voxel.dtm_low_outlier=5 --set voxel.dtm_steep_slope=1.5"}
 SYNTH=${SYNTH:-"synth_air synth_uav synth_mtn_air synth_mtn_uav"}
 TRAIN_EXCLUDE="isprs rgb_autzen"
 SPARSE_UNITS="sparse savoie pyrenees mississippi toronto"
@@ -109,7 +104,6 @@ prep_unit() {
   local fine="--set rotations=4 --set thin_probability=0.4 --set thin_keep_min=0.03"
   local coarse="--set rotations=4 --set thin_probability=0.8 --set thin_keep_min=0.005"
   if [[ $kind == sparse ]]; then fine="--set rotations=1"; coarse="--set rotations=1"; fi
-  fine="$fine $VOXEL_SET" coarse="$coarse $VOXEL_SET"
   local st="$OUT/stores/$name.h5"
   # shellcheck disable=SC2086
   [[ -s "$st" ]] || timed "prepare $name" "$BIN/terraseg-prepare" "$@" --output "$st" --quiet $fine \

@@ -32,7 +32,6 @@ enum Feat {
   fMultiReturn,
   fNotLast,
   fHasReturns,
-  fHagSteep,
   kNumFeat
 };
 
@@ -60,7 +59,8 @@ void box_1d(std::vector<float>& v, int nx, int ny, int radius, bool along_x) {
   v.swap(out);
 }
 
-// Coarse DTM over a square of `ext` metres (estimate_dtm), bilinear between cell centres.
+// Coarse DTM over a square of `ext` metres, cell `cell`: lowest point per
+// cell, empty cells filled by repeated neighbour averaging, opening, smoothing.
 struct Dtm {
   int n = 0;
   double cell = 1;
@@ -79,55 +79,19 @@ struct Dtm {
   }
 };
 
-// The lowest point of every cell, with low outliers left out when `low_outlier` > 0 (metres): a
-// cell's lowest point more than that below the cell's second lowest is skipped (an isolated
-// multipath return below the terrain), and so is a cell whose value lies more than that below the
-// median of its occupied 8-neighbours (the same, where a cell holds one point). Left-out cells are
-// empty (kEmpty) and are filled like the others.
-std::vector<float> lowest_per_cell(const std::vector<float>& px, const std::vector<float>& py,
-                                   const std::vector<float>& pz, int n, double cell, double low_outlier,
-                                   float kEmpty) {
-  std::vector<float> z1(size_t(n) * n, kEmpty), z2(size_t(n) * n, kEmpty);
-  for (size_t k = 0; k < px.size(); ++k) {
-    int i = std::clamp(int(px[k] / cell), 0, n - 1), j = std::clamp(int(py[k] / cell), 0, n - 1);
-    size_t c = size_t(i) * n + j;
-    if (pz[k] < z1[c]) z2[c] = z1[c], z1[c] = pz[k];
-    else if (pz[k] < z2[c]) z2[c] = pz[k];
-  }
-  if (low_outlier <= 0) return z1;
-  const float t = float(low_outlier);
-  for (size_t c = 0; c < z1.size(); ++c)
-    if (z2[c] != kEmpty && z2[c] - z1[c] > t) z1[c] = z2[c];
-  std::vector<float> out = z1, nb;
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
-      size_t c = size_t(i) * n + j;
-      if (z1[c] == kEmpty) continue;
-      nb.clear();
-      for (int di = -1; di <= 1; ++di)
-        for (int dj = -1; dj <= 1; ++dj) {
-          int a = i + di, b = j + dj;
-          if ((di || dj) && a >= 0 && b >= 0 && a < n && b < n && z1[size_t(a) * n + b] != kEmpty)
-            nb.push_back(z1[size_t(a) * n + b]);
-        }
-      if (nb.size() < 3) continue;
-      std::nth_element(nb.begin(), nb.begin() + nb.size() / 2, nb.end());
-      if (nb[nb.size() / 2] - z1[c] > t) out[c] = kEmpty;
-    }
-  return out;
-}
-
-// Coarse DTM over a square of `ext` metres, cell `cell`: lowest point per cell (low outliers
-// left out), empty cells filled by repeated neighbour averaging, opening (flat, or cone-shaped
-// with `open_slope` height per metre: terrain up to that steep is kept), smoothing.
 Dtm estimate_dtm(const std::vector<float>& px, const std::vector<float>& py, const std::vector<float>& pz,
-                 double ext, const VoxelConfig& cfg, double open_slope) {
+                 double ext, const VoxelConfig& cfg) {
   Dtm d;
   d.cell = cfg.dtm_cell;
   d.n = std::max(1, int(std::ceil(ext / cfg.dtm_cell - 1e-9)));
   const int n = d.n;
   const float kEmpty = std::numeric_limits<float>::max();
-  d.z = lowest_per_cell(px, py, pz, n, d.cell, cfg.dtm_low_outlier, kEmpty);
+  d.z.assign(size_t(n) * n, kEmpty);
+  for (size_t k = 0; k < px.size(); ++k) {
+    int i = std::clamp(int(px[k] / d.cell), 0, n - 1), j = std::clamp(int(py[k] / d.cell), 0, n - 1);
+    float& c = d.z[size_t(i) * n + j];
+    c = std::min(c, pz[k]);
+  }
   // Fill empty cells: repeated passes, each empty cell next to filled ones takes their mean.
   std::vector<uint8_t> known(d.z.size());
   size_t filled = 0;
@@ -158,8 +122,7 @@ Dtm estimate_dtm(const std::vector<float>& px, const std::vector<float>& py, con
     d.z.swap(nz);
   }
   int r_open = int(std::lround(cfg.dtm_open / d.cell / 2));
-  if (open_slope > 0) raster::opening_sloped(d.z, n, n, r_open, d.cell, open_slope);
-  else raster::opening(d.z, n, n, r_open);
+  raster::opening(d.z, n, n, r_open);
   int r_s = int(std::lround(cfg.dtm_smooth / d.cell / 2));
   box_1d(d.z, n, n, r_s, true);
   box_1d(d.z, n, n, r_s, false);
@@ -180,8 +143,7 @@ const std::vector<std::string>& voxel_feature_names() {
   static const std::vector<std::string> names = {
       "occupancy", "count",      "z_rel",     "hag",        "z_tile",      "z_in_voxel",
       "linearity", "planarity",  "sphericity", "verticality", "roughness",  "depth",
-      "r",         "g",          "b",          "has_colour", "multi_return", "not_last_return", "has_returns",
-      "hag_steep"};
+      "r",         "g",          "b",          "has_colour", "multi_return", "not_last_return", "has_returns"};
   return names;
 }
 
@@ -265,8 +227,7 @@ Columns columns_of(const TilePoints& pts, const Grid& g) {
 // (the DTM with z_anchor "ground", else 0). Heights relative to z_ref.
 struct Anchors {
   float zlow = 0, ref = 0;
-  std::vector<float> dtm_col;    // DTM height per column
-  std::vector<float> steep_col;  // the slope-following DTM (dtm_steep_slope) per column, for hag_steep
+  std::vector<float> dtm_col;  // DTM height per column
 };
 
 Anchors anchor_columns(const Columns& cs, const VoxelConfig& cfg, const Grid& g, const Eigen::Vector2d& core_min,
@@ -278,15 +239,9 @@ Anchors anchor_columns(const Columns& cs, const VoxelConfig& cfg, const Grid& g,
   an.ref = an.zlow - float(cfg.z_margin);  // origin.z relative to z_ref
   an.dtm_col.assign(size_t(N) * N, an.zlow);
   if (cfg.z_anchor == "ground" && !cs.ez.empty()) {
-    Dtm d = estimate_dtm(cs.ex, cs.ey, cs.ez, N * cfg.voxel_size, cfg, 0.0);
+    Dtm d = estimate_dtm(cs.ex, cs.ey, cs.ez, N * cfg.voxel_size, cfg);
     for (int i = 0; i < N; ++i)
       for (int j = 0; j < N; ++j) an.dtm_col[size_t(i) * N + j] = d.at((i + 0.5) * vs, (j + 0.5) * vs);
-    if (cfg.dtm_steep_slope > 0) {
-      Dtm s = estimate_dtm(cs.ex, cs.ey, cs.ez, N * cfg.voxel_size, cfg, cfg.dtm_steep_slope);
-      an.steep_col.resize(an.dtm_col.size());
-      for (int i = 0; i < N; ++i)
-        for (int j = 0; j < N; ++j) an.steep_col[size_t(i) * N + j] = s.at((i + 0.5) * vs, (j + 0.5) * vs);
-    }
     float mn = *std::min_element(an.dtm_col.begin(), an.dtm_col.end());
     an.ref = std::min(an.ref, mn - float(cfg.z_margin));
   }
@@ -510,12 +465,6 @@ void voxel_features(const TilePoints& pts, const Accumulated& r, const Moments& 
     f[fZRel] = clampf((zmean - an.ref - t.column_anchor[c]) / extent_m, 0.f, 1.f);
     float h = zmean - an.dtm_col[c];
     f[fHag] = (h >= 0 ? 1.f : -1.f) * std::log1p(std::fabs(h)) / log_h;
-    if (!an.steep_col.empty()) {
-      float hs = zmean - an.steep_col[c];
-      f[fHagSteep] = (hs >= 0 ? 1.f : -1.f) * std::log1p(std::fabs(hs)) / log_h;
-    } else {
-      f[fHagSteep] = f[fHag];
-    }
     f[fZTile] = clampf((zmean - an.zlow) / extent_m, -0.5f, 1.5f);
     f[fZInVoxel] = clampf(mo.mean[v].z() * inv, 0.f, 1.f);
     shape_features(v, r, mo, t, g, cfg, f);

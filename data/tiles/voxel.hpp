@@ -12,8 +12,7 @@
 //
 // Vertical anchoring (z_anchor = "ground", the default, terrain-following):
 //   1. a coarse DTM is estimated per tile from the tile's own points (core +
-//      halo): the lowest point in every `dtm_cell` x `dtm_cell` m cell (low
-//      outliers left out, see below), empty
+//      halo): the lowest point in every `dtm_cell` x `dtm_cell` m cell, empty
 //      cells filled from their neighbours, then a morphological opening
 //      (min filter then max filter) of width `dtm_open` m removes objects
 //      narrower than that (buildings, tree crowns), then `dtm_smooth` m box
@@ -44,14 +43,7 @@
 // returns of their pulse), not_last_return (fraction that are not the last
 // return: something behind them was hit, i.e. a penetrable surface) and
 // has_returns (1 where the tile holds at least one multi-return point; the
-// two fractions are 0 otherwise, e.g. for photogrammetry), hag_steep (hag
-// over a DTM opened with a cone of slope dtm_steep_slope instead of the flat
-// window: on cliffs and gorges that DTM stays on the terrain; equal to hag
-// when dtm_steep_slope is 0).
-//
-// Low outliers (dtm_low_outlier > 0): a DTM cell's lowest point far below the
-// cell's next point or below its neighbour cells is left out, so one noise
-// return under the terrain does not sink the DTM (and raise hag) around it.
+// two fractions are 0 otherwise, e.g. for photogrammetry).
 //
 // Labels: per voxel, the majority class among its points' ASPRS codes mapped
 // by a ClassMap; ignored codes do not vote; a voxel with only ignored points
@@ -80,8 +72,6 @@ struct VoxelConfig {
   double dtm_cell = 2.0;            // metres, DTM cell (lowest point per cell)
   double dtm_open = 20.0;           // metres, width of the DTM's morphological opening
   double dtm_smooth = 6.0;          // metres, width of the DTM's box smoothing (0: none)
-  double dtm_low_outlier = 0.0;     // metres: DTM cells' low outliers left out (0: none, as before)
-  double dtm_steep_slope = 0.0;     // height per metre: hag_steep's cone-shaped opening (0: hag_steep = hag)
   double tile_min_percentile = 1.0; // percent, for z_anchor tile_min and the z_tile feature
   int geom_radius = 1;              // voxels: geometric features over a (2r+1)^3 neighbourhood
   double roughness_scale = 0.25;    // metres: roughness = min(1, sqrt(lambda3) / roughness_scale)
@@ -230,14 +220,6 @@ void terraseg::VoxelConfig::visit(V& v) {
     config::in_range<double>(0.0, 10000.0));
   v("dtm_smooth", dtm_smooth, "metres: width of the box smoothing applied to the opened DTM (0 = none)",
     config::in_range<double>(0.0, 10000.0));
-  v("dtm_low_outlier", dtm_low_outlier,
-    "metres: a DTM cell's lowest point this far below its second lowest, or below the median of its occupied "
-    "neighbour cells, is a low outlier (multipath, noise) and is left out of the DTM (0 = off: the lowest point)",
-    config::in_range<double>(0.0, 10000.0));
-  v("dtm_steep_slope", dtm_steep_slope,
-    "height per metre: the hag_steep feature is the height above a second DTM opened with a cone of this slope "
-    "(terrain up to this steep is kept: cliffs, gorges); 0 = hag_steep equals hag",
-    config::in_range<double>(0.0, 20.0));
   v("tile_min_percentile", tile_min_percentile,
     "percent: low z percentile of a tile used by z_anchor tile_min and by the z_tile feature",
     config::in_range<double>(0.0, 100.0));
