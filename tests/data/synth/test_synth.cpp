@@ -248,3 +248,27 @@ TEST(Synth, MeshWallsTakeTheClassOfTheirTop) {
   EXPECT_GT(steep["tree"], 100u);
   EXPECT_EQ(steep["ground"], 0u);
 }
+
+TEST(Synth, TerrainRoughnessMakesSteepGroundAndLeavesOtherScenesAlone) {
+  // Median ground slope over a 2 m lattice, height per metre.
+  auto median_slope = [](const SynthScene& s) {
+    std::vector<double> g;
+    for (double x = 2; x < 78; x += 2)
+      for (double y = 2; y < 78; y += 2)
+        g.push_back(std::hypot(s.ground_z(x + 1, y) - s.ground_z(x - 1, y), s.ground_z(x, y + 1) - s.ground_z(x, y - 1)) / 2);
+    std::nth_element(g.begin(), g.begin() + g.size() / 2, g.end());
+    return g[g.size() / 2];
+  };
+  SynthConfig city = small("aircraft", 7), mountain = city;
+  mountain.terrain_amplitude = 35;
+  mountain.terrain_roughness = 8;
+  SynthScene sc(city), sm(mountain);
+  EXPECT_LT(median_slope(sc), 0.1);
+  EXPECT_GT(median_slope(sm), 0.5);
+  // The roughness draws from its own generator: the layout of the city is the mountain's too.
+  EXPECT_EQ(sc.num_buildings(), sm.num_buildings());
+  EXPECT_EQ(sc.num_trees(), sm.num_trees());
+  // Validation.
+  SynthConfig bad = city;
+  EXPECT_THROW(config::apply(bad, YAML::Load("terrain_roughness: -1"), "bad.yaml"), Error);
+}
