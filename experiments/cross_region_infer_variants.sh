@@ -37,30 +37,6 @@ for v in $VARIANTS; do
   BIN=$BIN SHIPPED=0 STEPS="infer summary" EPOCHS=${EPOCHS:-16} TILES=${TILES:-160} \
     INFER_SET="--set threads=1 ${SET[$v]}" bash experiments/cross_region.sh "$o" > "$o/run.log" 2>&1
 done
-python3 - "$OUT" $VARIANTS <<'PY'
-import json, os, sys
-sys.path.insert(0, "experiments")
-from cross_region_summary import isprs_errors  # noqa: E402
-out, variants = sys.argv[1], sys.argv[2:]
-def folds(d):
-    return [(l.split("\t")[0], l.rstrip("\n").split("\t")[1].split()) for l in open(os.path.join(d, "folds.tsv"))]
-rows, isprs = {}, {}
-for v in variants:
-    d = os.path.join(out, v)
-    for k, units in folds(d):
-        for u in units:
-            p = os.path.join(d, f"fold{k}", "eval", f"{u}.json")
-            if os.path.exists(p):
-                rows.setdefault(u, {})[v] = json.load(open(p))["weighted avg"]["f1-score"]
-    e = isprs_errors(os.path.join(d, "fold1", "eval"))
-    isprs[v] = " / ".join(f"{e[s]:.2f}" if s in e else "-" for s in ("samp11", "samp12"))
-print("| held-out unit | " + " | ".join(variants) + " |")
-print("|---|" + "---|" * len(variants))
-for u, r in rows.items():
-    print(f"| {u} | " + " | ".join(f"{r[v]:.3f}" if v in r else "—" for v in variants) + " |")
-means = {v: sum(r[v] for r in rows.values()) / len(rows) for v in variants}
-worst = {v: min((r[v], u) for u, r in rows.items()) for v in variants}
-print("| **mean** | " + " | ".join(f"**{means[v]:.3f}**" for v in variants) + " |")
-print("| worst | " + " | ".join(f"{worst[v][1]} {worst[v][0]:.3f}" for v in variants) + " |")
-print("| ISPRS samp11 / samp12 total error % | " + " | ".join(isprs[v] for v in variants) + " |")
-PY
+args=()
+for v in $VARIANTS; do args+=("$v=$OUT/$v"); done
+python3 experiments/cross_region_compare.py "${args[@]}"
