@@ -30,12 +30,12 @@ def scores(out):
 
 def default_folds(out):
     """The folds of a run that has no folds.tsv yet (its summary step did not run): every
-    fold<k>/eval folder's units."""
+    fold<k>/eval folder's units (isprs_*.json: ground errors, in the ISPRS row)."""
     folds = []
     for k in ("1", "2", "3", "4"):
         d = os.path.join(out, f"fold{k}", "eval")
         if os.path.isdir(d):
-            folds.append((k, sorted(f[:-5] for f in os.listdir(d) if f.endswith(".json"))))
+            folds.append((k, sorted(f[:-5] for f in os.listdir(d) if f.endswith(".json") and not f.startswith("isprs_"))))
     return folds
 
 
