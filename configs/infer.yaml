@@ -38,6 +38,16 @@ density:
   cell: 10
   # fixed voxel size multiplier (0 = from the measured density; 1 = never adapt)
   scale: 0
+# isolated points (stray returns) left out of the model's input
+noise:
+  # leave isolated points (stray returns in the air or under the terrain) out of the model's input; they take their nearest point's label
+  enabled: true
+  # isolation radius in point spacings (spacing = 1/sqrt(points per m^2 of the tile's occupied 5 m cells))
+  radius_spacing: 4
+  # metres: smallest isolation radius
+  min_radius: 2
+  # points of a cluster (cells of the isolation radius, 26-connected) that is still noise: 1 = single points only
+  max_cluster: 32
 # post-processing steps
 post:
   # step 0: classical ground filter combined with model G on sparse tiles

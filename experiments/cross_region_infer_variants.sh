@@ -20,6 +20,9 @@ declare -A SET=(
   [floating_slope_0.5]="--set post.ground_components.floating_slope=0.5"
   [floating_slope_1]="--set post.ground_components.floating_slope=1"
   [density_off+floating_slope_0.5]="--set density.enabled=false --set post.ground_components.floating_slope=0.5"
+  [noise_off]="--set noise.enabled=false"
+  [noise_single]="--set noise.max_cluster=1"
+  [noise_cluster_8]="--set noise.max_cluster=8"
 )
 VARIANTS=${VARIANTS:-"default density_off density_max_4 floating_slope_0.5"}
 FROM=$(cd "$FOLDS_FROM" && pwd)

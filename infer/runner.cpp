@@ -63,7 +63,7 @@ std::string InferReport::summary() const {
   s.setf(std::ios::fixed);
   s.precision(2);
   s << "points " << points << ", tiles " << tiles_processed << "/" << tiles << ", voxels " << voxels
-    << ", unlabelled " << unlabelled << "\n";
+    << ", unlabelled " << unlabelled << ", isolated " << isolated << "\n";
   s << "time total " << seconds_total << " s (" << (seconds_total > 0 ? points / seconds_total : 0)
     << " pts/s): pass1 read+bucket " << seconds_bucket << " s, write " << seconds_write << " s\n";
   s << "cpu-seconds per step: features+voxelize " << seconds_voxelize << ", model " << seconds_model
@@ -303,25 +303,44 @@ std::vector<std::array<int, 2>> tiles_to_segment(const TileBucketer& buckets, co
   return work;
 }
 
-VoxelTile voxelize_batch(const TileBatch& tb, const RunPlan& plan, const ColourScale& col, std::vector<int32_t>& pv) {
+// The tile's voxels from its points but those `skip` marks (isolated points; empty: none), whose
+// pv is -1.
+VoxelTile voxelize_batch(const TileBatch& tb, const RunPlan& plan, const ColourScale& col,
+                         const std::vector<uint8_t>& skip, std::vector<int32_t>& pv) {
   const size_t n = tb.cloud.size();
-  std::vector<float> x(n), y(n), z(n);
-  for (size_t i = 0; i < n; ++i) {
-    x[i] = tb.cloud.xyz[i].x();
-    y[i] = tb.cloud.xyz[i].y();
-    z[i] = tb.cloud.xyz[i].z();
+  std::vector<uint32_t> kept;
+  kept.reserve(n);
+  for (size_t i = 0; i < n; ++i)
+    if (skip.empty() || !skip[i]) kept.push_back(uint32_t(i));
+  const size_t m = kept.size();
+  std::vector<float> x(m), y(m), z(m);
+  std::vector<uint8_t> ret;
+  std::vector<std::array<uint16_t, 3>> rgb;
+  for (size_t k = 0; k < m; ++k) {
+    x[k] = tb.cloud.xyz[kept[k]].x();
+    y[k] = tb.cloud.xyz[kept[k]].y();
+    z[k] = tb.cloud.xyz[kept[k]].z();
   }
   TilePoints tp;
-  tp.n = n;
+  tp.n = m;
   tp.x = x.data();
   tp.y = y.data();
   tp.z = z.data();
-  if (!tb.ret.empty()) tp.returns = tb.ret.data();
+  if (!tb.ret.empty()) {
+    ret.resize(m);
+    for (size_t k = 0; k < m; ++k) ret[k] = tb.ret[kept[k]];
+    tp.returns = ret.data();
+  }
   if (col.any && !tb.cloud.rgb.empty()) {
-    tp.rgb = tb.cloud.rgb.data();
+    rgb.resize(m);
+    for (size_t k = 0; k < m; ++k) rgb[k] = tb.cloud.rgb[kept[k]];
+    tp.rgb = rgb.data();
     tp.rgb_scale = col.vox;
   }
-  VoxelTile vt = voxelize_points(tp, plan.vcfg, plan.tiling.core_min(tb.ix, tb.iy), plan.z_ref, &pv);
+  std::vector<int32_t> kept_pv;
+  VoxelTile vt = voxelize_points(tp, plan.vcfg, plan.tiling.core_min(tb.ix, tb.iy), plan.z_ref, &kept_pv);
+  pv.assign(n, -1);
+  for (size_t k = 0; k < m; ++k) pv[kept[k]] = kept_pv[k];
   vt.tile_ix = tb.ix;
   vt.tile_iy = tb.iy;
   return vt;
@@ -361,7 +380,7 @@ void store_owned(const TileBatch& tb, const PointLabels& pl, bool probabilities,
 // Per-worker totals of one group, added to the report under the lock.
 struct GroupStats {
   double s_vox = 0, s_model = 0, s_post = 0;
-  uint64_t voxels = 0;
+  uint64_t voxels = 0, isolated = 0;
   PostprocessReport post;
 };
 
@@ -373,11 +392,16 @@ GroupStats segment_group(TileBucketer& buckets, const std::vector<std::array<int
   std::vector<TileBatch> tbs;
   std::vector<VoxelTile> vts;
   std::vector<std::vector<int32_t>> pvs;
+  std::vector<std::vector<uint8_t>> isolated;
   for (const auto& t : tiles) {
     tbs.push_back(buckets.load(t[0], t[1]));
     const double ta = thread_cpu();
+    isolated.push_back(cfg.noise.enabled ? isolated_points(tbs.back().cloud, cfg.noise) : std::vector<uint8_t>());
+    if (std::count(isolated.back().begin(), isolated.back().end(), 1) == std::ptrdiff_t(tbs.back().cloud.size()))
+      isolated.back().clear();  // nothing but isolated points: leave them to the model
+    for (size_t i = 0; i < isolated.back().size(); ++i) st.isolated += isolated.back()[i] && tbs.back().core[i];
     pvs.emplace_back();
-    vts.push_back(voxelize_batch(tbs.back(), plan, col, pvs.back()));
+    vts.push_back(voxelize_batch(tbs.back(), plan, col, isolated.back(), pvs.back()));
     st.s_vox += thread_cpu() - ta;
   }
   double ta = thread_cpu();
@@ -390,6 +414,7 @@ GroupStats segment_group(TileBucketer& buckets, const std::vector<std::array<int
     st.voxels += vts[k].num_voxels();
     PointLabels pl = back_project(tbs[k], preds[k], pvs[k]);
     st.post.add(postprocess(tbs[k].cloud, col.any, col.post, pl, plan.post, plan.whole_ground.get(), &tbs[k].ret));
+    label_isolated_from_nearest(tbs[k].cloud, isolated[k], pl);
     store_owned(tbs[k], pl, cfg.probabilities, store);
     st.s_post += thread_cpu() - ta;
     buckets.remove(tbs[k].ix, tbs[k].iy);
@@ -422,6 +447,7 @@ void segment_tiles(TileBucketer& buckets, const RunPlan& plan, const ColourScale
       const GroupStats st = segment_group(buckets, tiles, plan, col, model, cfg, store);
       std::lock_guard<std::mutex> lk(mu);
       rep.voxels += st.voxels;
+      rep.isolated += st.isolated;
       rep.seconds_voxelize += st.s_vox;
       rep.seconds_model += st.s_model;
       rep.seconds_post += st.s_post;

@@ -37,6 +37,7 @@
 #include "infer/catalog.hpp"
 #include "infer/density_adapt.hpp"
 #include "infer/model_choice.hpp"
+#include "infer/noise_points.hpp"
 #include "infer/postprocess.hpp"
 
 namespace terraseg {
@@ -56,6 +57,7 @@ struct InferConfig {
   int min_tile_points = 1;          // tiles owning fewer points are still processed (context from halo)
   ModelChoiceConfig model;          // which checkpoint without --checkpoint (infer/model_choice.hpp)
   DensityAdaptConfig density;       // voxel size that follows the measured density (infer/density_adapt.hpp)
+  NoiseConfig noise;                // isolated points left out of the model's input (infer/noise_points.hpp)
   PostprocessConfig post;
   ClassMap classes;                 // out_* codes written (the input map part is unused here)
   template <class V>
@@ -86,6 +88,7 @@ struct InferConfig {
       "unlabelled = out_unlabelled)", config::in_range<int>(1, 1000000000));
     v.section("model", model, "checkpoint choice when --checkpoint is not given (colour-aware or default)");
     v.section("density", density, "voxel size that follows the measured point density (sparse files; not for catalogs)");
+    v.section("noise", noise, "isolated points (stray returns) left out of the model's input");
     v.section("post", post, "post-processing steps");
     v.section("classes", classes, "ASPRS codes written per class (out_*); input codes are not used");
   }
@@ -94,6 +97,7 @@ struct InferConfig {
 struct InferReport {
   uint64_t points = 0, tiles = 0, tiles_processed = 0, unlabelled = 0;
   uint64_t voxels = 0;
+  uint64_t isolated = 0;  // points left out of the model's input as isolated (noise), labelled from their nearest
   double seconds_total = 0, seconds_bucket = 0, seconds_voxelize = 0, seconds_model = 0, seconds_post = 0,
          seconds_write = 0;
   // seconds_voxelize/model/post: CPU time of the worker threads summed
