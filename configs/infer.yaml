@@ -107,7 +107,7 @@ post:
     # also run the floating test on points sampled from a mesh (a mesh input, or points with face_index)
     floating_on_meshes: false
     # only ground points that model G calls ground with P(ground) below this can float (1 = every ground point; lower keeps confident ground on rough terrain)
-    floating_p_max: 0.95
+    floating_p_max: 0.7
     # building/tree for relabelled points: 'model' = model S's output for the point's voxel (S runs on every voxel), 'nearest' = label of the nearest non-ground point
     s_decision: "model"
   # step 1b: building/tree refinement from planar roof segments and multi-return scatter

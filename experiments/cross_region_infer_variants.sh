@@ -21,6 +21,12 @@ declare -A SET=(
   [floating_slope_1]="--set post.ground_components.floating_slope=1"
   [density_off+floating_slope_0.5]="--set density.enabled=false --set post.ground_components.floating_slope=0.5"
   [noise_off]="--set noise.enabled=false"
+  [floating_off]="--set post.ground_components.floating=false"
+  [floating_p_max_0.95]="--set post.ground_components.floating_p_max=0.95"
+  [floating_p_max_0.8]="--set post.ground_components.floating_p_max=0.8"
+  [floating_p_max_0.7]="--set post.ground_components.floating_p_max=0.7"
+  [floating_p_max_0.6]="--set post.ground_components.floating_p_max=0.6"
+  [floating_max_height_1]="--set post.ground_components.max_height=1"
   [noise_single]="--set noise.max_cluster=1"
   [noise_cluster_8]="--set noise.max_cluster=8"
 )

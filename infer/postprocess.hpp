@@ -54,10 +54,15 @@ struct GroundComponentsConfig {
   // {2, 1, 0.5, 0.3, 0.2} (experiments/RESULTS.md, ## Inference); catches low
   // vegetation that model G calls ground.
   double max_height = 0.5;         // metres above the surface beyond which a ground point floats
-  // 0.95: best mean weighted F1 over the same two training tiles among {1, 0.99, 0.95, 0.9, 0.8} at
-  // max_height 0.5; on rough unseen terrain (rgb/lidarprod) it keeps the confident ground the
-  // height test alone rejected (experiments/infer_tune_floating.sh).
-  double floating_p_max = 0.95;    // only ground points with P(ground) below this can float (1 = all)
+  // 0.7 since 2026-12-18, chosen on the cross-region mean over 16 held-out units
+  // (experiments/cross_region_infer_variants.sh, log experiments/logs/cross_region_floating.md):
+  // 0.95 / 0.8 / 0.7 / 0.6 / test off gave 0.809 / 0.820 / 0.824 / 0.825 / 0.823; 0.7 is within
+  // 0.001 of the best and loses on 4 units (flat dense cities, where the test earns its keep) where
+  // 0.6 loses on 6. The gains are on hilly and steep ground that G is sure of (fr_bridge's river
+  // banks 0.795 -> 0.872, regions/pyrenees 0.734 -> 0.869, corsica 0.094 -> 0.157). The previous
+  // 0.95 was the best of {1, 0.99, 0.95, 0.9, 0.8} on two Montpellier training tiles
+  // (experiments/infer_tune_floating.sh).
+  double floating_p_max = 0.7;     // only ground points with P(ground) below this can float (1 = all)
   // Height per metre the opened surface may climb (a cone-shaped structuring element): terrain up to
   // this steep is not cut down, at a tile's upslope border either. 0 = the flat square opening.
   double floating_slope = 0.0;
