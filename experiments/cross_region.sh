@@ -17,8 +17,8 @@
 #        figures) and the east (test) half of sparse/ (reproduce.sh's Table 1), for the shipped
 #        model (experiments/train_default.sh); nothing scored
 # Recipe (the same for every fold and for the shipped model; CONFIG + the stores below):
-#   - every training unit of the fold, plus the synthetic scenes of SYNTH (terraseg-synth city: aircraft 10 pts/m^2
-#     and uav 25 pts/m^2; mountain: the same styles on steep rough terrain; never held out); units labelled ground-only (isprs, rgb_autzen: their
+#   - every training unit of the fold, plus the synthetic scenes of SYNTH (terraseg-synth aircraft 10 pts/m^2
+#     and uav 25 pts/m^2, never held out); units labelled ground-only (isprs, rgb_autzen: their
 #     objects are class 1 = ignored) are scored but never trained on (TRAIN_EXCLUDE);
 #   - stores at the checkpoint's 0.5 m grid: dense units 4 rotations, 40% of the copies thinned down
 #     to 3% of the points; sparse units (< 1 pts/m^2: SPARSE_UNITS) 1 rotation; tiles with fewer than
@@ -46,9 +46,11 @@
 #   RF=1            also run the random-forest baseline (../shared/tools/baseline/rf_peer.py,
 #                   python3-sklearn) on the same folds
 #   INFER_SET       extra terraseg-infer options (e.g. "--set threads=1" beside a training run)
-#   SYNTH           the synthetic training scenes (default all four: synth_air synth_uav, the city
-#                   scenes, and synth_mtn_air synth_mtn_uav, the mountain scenes; the folds of
-#                   2026-12-18 morning had only the first two)
+#   SYNTH           the synthetic training scenes (default: synth_air synth_uav, the city scenes;
+#                   synth_mtn_air synth_mtn_uav, mountain scenes on steep rough terrain, are
+#                   prepared too: SYNTH="synth_air synth_uav synth_mtn_air synth_mtn_uav" trains
+#                   with them, which scored lower on the cross-region mean:
+#                   experiments/logs/cross_region_recipes.md)
 #   BIN (build/bin), REAL (../shared/data/real), THREADS (1: torch threads of the training)
 # Outputs: OUT/stores/*.h5, OUT/fold<k>/{run,pred,eval}/, OUT/fold<k>/train_stores.txt (the fold's
 # --data list), OUT/shipped/, OUT/rf/, OUT/summary.md (per unit and fold: F1 per class where the
@@ -68,7 +70,7 @@ FOLDS=${FOLDS:-"1 2 3 4"}
 STEPS=${STEPS:-"prepare train shipped rf summary"}
 THREADS=${THREADS:-1}
 INFER_SET=${INFER_SET:-}
-SYNTH=${SYNTH:-"synth_air synth_uav synth_mtn_air synth_mtn_uav"}
+SYNTH=${SYNTH:-"synth_air synth_uav"}
 TRAIN_EXCLUDE="isprs rgb_autzen"
 SPARSE_UNITS="sparse savoie pyrenees mississippi toronto"
 MIN_POINTS=${MIN_POINTS:-128}
