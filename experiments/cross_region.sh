@@ -45,6 +45,8 @@
 #                   77055_627760, montpellier_dense and stbarth)
 #   RF=1            also run the random-forest baseline (../shared/tools/baseline/rf_peer.py,
 #                   python3-sklearn) on the same folds
+#   TRAIN_SET       extra terraseg-train options of every fold (e.g. "--set seed=2": another training
+#                   seed of the same recipe; use another OUT)
 #   INFER_SET       extra terraseg-infer options (e.g. "--set threads=1" beside a training run)
 #   SYNTH           the synthetic training scenes (default: synth_air synth_uav, the city scenes;
 #                   synth_mtn_air synth_mtn_uav, mountain scenes on steep rough terrain, are
@@ -70,6 +72,7 @@ FOLDS=${FOLDS:-"1 2 3 4"}
 STEPS=${STEPS:-"prepare train shipped rf summary"}
 THREADS=${THREADS:-1}
 INFER_SET=${INFER_SET:-}
+TRAIN_SET=${TRAIN_SET:-}
 SYNTH=${SYNTH:-"synth_air synth_uav"}
 TRAIN_EXCLUDE="isprs rgb_autzen"
 SPARSE_UNITS="sparse savoie pyrenees mississippi toronto"
@@ -187,9 +190,10 @@ for k in $FOLDS; do
     resume=()
     [[ -f "$fd/run/last/trainer_state.yaml" ]] && resume=(--resume)
     echo "fold $k: training without ${FOLD[$k]:-nothing} ($(( (${#fine[@]} + ${#coarse[@]}) / 2 )) stores), budget $EPOCHS epochs x $TILES tiles" >&2
+    # shellcheck disable=SC2086
     timed "train fold$k ($EPOCHS x $TILES)" "$BIN/terraseg-train" "${fine[@]}" "${coarse[@]}" --output "$fd/run" \
       --config "$CONFIG" --set "epochs=$EPOCHS" --set "max_tiles_per_epoch=$TILES" --set "threads=$THREADS" --quiet \
-      "${resume[@]}"
+      $TRAIN_SET "${resume[@]}"
   fi
   if step infer; then
     [[ -f "$fd/run/last/model.yaml" ]] || { echo "cross_region: fold $k is not trained ($fd/run/last)" >&2; exit 1; }

@@ -21,6 +21,7 @@ declare -A SET=(
   [floating_slope_1]="--set post.ground_components.floating_slope=1"
   [density_off+floating_slope_0.5]="--set density.enabled=false --set post.ground_components.floating_slope=0.5"
   [noise_off]="--set noise.enabled=false"
+  [before_noise_and_floating]="--set noise.enabled=false --set post.ground_components.floating_p_max=0.95"
   [floating_off]="--set post.ground_components.floating=false"
   [floating_p_max_0.95]="--set post.ground_components.floating_p_max=0.95"
   [floating_p_max_0.8]="--set post.ground_components.floating_p_max=0.8"
