@@ -172,7 +172,16 @@ TEST(GroundComponents, SmallAndFloatingGroundBecomeNonGround) {
     for (float y = 10; y < 18; y += 0.4f) add({x, y, 0.05f * x + 7.0f}, kGround, kBuilding, 0.9f);
   // A tiny isolated ground cluster in a tree crown (small component), S says tree.
   for (int i = 0; i < 20; ++i) add({30.f + 0.1f * (i % 5), 30.f + 0.1f * (i / 5), 1.5f + 5.0f}, kGround, kTree, 0.1f);
+  // Model G's P(ground) is 0.8 everywhere: at the default floating_p_max (0.7) it is sure of the roof, which then
+  // stays ground; the floating test below is the one of a G that is not sure (floating_p_max 0.95).
+  {
+    PointLabels sure = pl;
+    PostprocessReport r;
+    ground_components(c, sure, GroundComponentsConfig(), r);
+    EXPECT_EQ(r.ground_floating, 0u);
+  }
   GroundComponentsConfig cfg;
+  cfg.floating_p_max = 0.95;
   PostprocessReport rep;
   ground_components(c, pl, cfg, rep);
   size_t wrong = 0;
@@ -305,6 +314,7 @@ TEST(GroundComponents, SlopedOpeningKeepsASteepSlopeButNotARoof) {
   auto run = [&](double slope, size_t& slope_floating, size_t& roof_floating) {
     GroundComponentsConfig cfg;
     cfg.floating_slope = slope;
+    cfg.floating_p_max = 0.95;  // P(ground) 0.8: G unsure enough for the test to apply
     PointLabels q = pl;
     PostprocessReport rep;
     ground_components(c, q, cfg, rep);
