@@ -30,6 +30,8 @@ max_height: 45
 street_tree_fraction: 0.6
 # amplitude of the rolling terrain (metres)
 terrain_amplitude: 3
+# amplitude of ridged short-wavelength (12-40 m) terrain waves: rocky, steep mountain ground (metres; 0 = none)
+terrain_roughness: 0
 # uav photogrammetric noise sigma (metres)
 noise_uav: 0.03
 # aircraft photogrammetric noise sigma (metres)
