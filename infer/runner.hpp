@@ -5,7 +5,9 @@
 //           halo copies; infer/tile_planner.hpp). The tiling is the
 //           checkpoint's (VoxelConfig tile size and halo, make_tiling).
 //   tiles   for each tile (in parallel over tiles, one thread each): load its
-//           points, voxelize (data/voxel.hpp, the checkpoint's VoxelConfig),
+//           points, set stray returns aside (infer/noise_points.hpp; they take
+//           their nearest point's label at the end), voxelize the others
+//           (data/voxel.hpp, the checkpoint's VoxelConfig),
 //           run model G then model S (model/hierarchy.hpp), back-project the
 //           voxel probabilities to the points, post-process (ground
 //           components, CRF, building cleaning; infer/postprocess.hpp) with
