@@ -20,9 +20,9 @@ halo: -1
 min_tile_points: 1
 # checkpoint choice when --checkpoint is not given (colour-aware or default)
 model:
-  # without --checkpoint: auto = the colour-aware checkpoint (colour/ next to default/) when the input has non-zero RGB, else the colour-blind default; on = always the colour-aware one; off = always the default
+  # without --checkpoint: auto = the colour-aware checkpoint (colour/ next to default/) when the input has non-zero RGB and no multi-return pulses (photogrammetry, meshes; coloured LiDAR keeps the default), else the colour-blind default; on = always the colour-aware one; off = always the default
   colour: "auto"
-  # auto: points read from the start of the input to look for non-zero RGB
+  # auto: points read from the start of the input to look for non-zero RGB and multi-return pulses
   colour_scan_points: 1000000
 # voxel size that follows the measured point density (sparse files; not for catalogs)
 density:

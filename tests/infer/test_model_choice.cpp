@@ -75,6 +75,31 @@ TEST(ModelChoice, ColourAwareOnlyForInputsWithRealColour) {
   EXPECT_EQ(choose_checkpoint("", m.def, none, cfg).checkpoint, m.colour);
 }
 
+TEST(ModelChoice, ColouredLidarKeepsTheDefault) {
+  // Coloured points where some pulses have two returns (airborne LiDAR with RGB): auto keeps the default; the same
+  // points with single returns (photogrammetry) get the colour-aware checkpoint; model.colour on still forces it.
+  Models m(true);
+  PointCloud lidar = patch(eight_bit), photo = patch(eight_bit);
+  for (size_t i = 0; i < lidar.size(); ++i) {
+    lidar.number_of_returns.push_back(i % 10 == 0 ? 2 : 1);
+    lidar.return_number.push_back(1);
+    photo.number_of_returns.push_back(1);
+    photo.return_number.push_back(1);
+  }
+  const std::string fl = m.dir.file("lidar.las"), fp = m.dir.file("photo.las");
+  write_cloud(lidar, fl);
+  write_cloud(photo, fp);
+  EXPECT_TRUE(look_at_input(fl, 1000000).multi_return);
+  EXPECT_FALSE(look_at_input(fp, 1000000).multi_return);
+  ModelChoiceConfig cfg;
+  const ModelChoice c = choose_checkpoint("", m.def, fl, cfg);
+  EXPECT_EQ(c.checkpoint, m.def);
+  EXPECT_NE(c.reason.find("LiDAR"), std::string::npos) << c.reason;
+  EXPECT_EQ(choose_checkpoint("", m.def, fp, cfg).checkpoint, m.colour);
+  cfg.colour = "on";
+  EXPECT_EQ(choose_checkpoint("", m.def, fl, cfg).checkpoint, m.colour);
+}
+
 TEST(ModelChoice, WithoutAColourCheckpointAutoFallsBackAndOnIsAnError) {
   Models m(false);
   const std::string c8 = m.dir.file("c8.las");
