@@ -172,7 +172,7 @@ BuildingRefineReport building_refine(const PointCloud& cloud, const std::vector<
   if (pl.size() != cloud.size()) throw Error("building refine", "labels do not match the points");
   if (cfg.min_radius > cfg.max_radius) throw Error("building refine", "min_radius is larger than max_radius");
   if (!cfg.enabled || cloud.empty()) return rep;
-  const double spacing = 1.0 / std::sqrt(occupied_cell_density(cloud, 5.0));
+  const double spacing = point_spacing(cloud);
   const double want = cfg.radius_spacing * spacing;
   if (want > cfg.max_radius) {
     rep.skipped_sparse = 1;

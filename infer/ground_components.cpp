@@ -3,10 +3,10 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <numeric>
 #include <unordered_map>
 
 #include "data/core/error.hpp"
+#include "data/geom/neighbors.hpp"
 #include "data/geom/raster.hpp"
 #include "infer/postprocess.hpp"
 
@@ -18,20 +18,6 @@ uint64_t cell_key(int x, int y, int z) {
   const uint64_t o = 1u << 20;
   return ((uint64_t(x + o) & 0x1FFFFF) << 42) | ((uint64_t(y + o) & 0x1FFFFF) << 21) | (uint64_t(z + o) & 0x1FFFFF);
 }
-
-struct UnionFind {
-  std::vector<int> p;
-  explicit UnionFind(size_t n) : p(n) { std::iota(p.begin(), p.end(), 0); }
-  int find(int a) {
-    while (p[a] != a) a = p[a] = p[p[a]];
-    return a;
-  }
-  void unite(int a, int b) {
-    a = find(a);
-    b = find(b);
-    if (a != b) p[std::max(a, b)] = std::min(a, b);
-  }
-};
 
 // Building/tree decision for a point leaving the ground class: nearest
 // non-ground point's label within ~3 cells, else model S.
@@ -106,31 +92,11 @@ struct GroundSet {
 // points of components with fewer than `min_points` points leave the ground.
 void drop_small_components(const PointCloud& cloud, const Connectivity& conn, GroundSet& g,
                            PostprocessReport& rep) {
-  const double cs = conn.cell;
-  std::unordered_map<uint64_t, int> cell_of;
-  cell_of.reserve(g.index.size() / 4 + 16);
-  std::vector<std::array<int, 3>> cells;
-  std::vector<int> point_cell(g.index.size());
-  for (size_t k = 0; k < g.index.size(); ++k) {
-    const auto& p = cloud.xyz[g.index[k]];
-    const int cx = int(std::floor(p.x() / cs)), cy = int(std::floor(p.y() / cs)), cz = int(std::floor(p.z() / cs));
-    auto [it, inserted] = cell_of.emplace(cell_key(cx, cy, cz), int(cells.size()));
-    if (inserted) cells.push_back({cx, cy, cz});
-    point_cell[k] = it->second;
-  }
-  UnionFind uf(cells.size());
-  for (size_t c = 0; c < cells.size(); ++c)
-    for (int dz = -1; dz <= 1; ++dz)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          if (!dx && !dy && !dz) continue;
-          auto it = cell_of.find(cell_key(cells[c][0] + dx, cells[c][1] + dy, cells[c][2] + dz));
-          if (it != cell_of.end()) uf.unite(int(c), it->second);
-        }
-  std::vector<int> comp_size(cells.size(), 0);
-  for (size_t k = 0; k < g.index.size(); ++k) ++comp_size[uf.find(point_cell[k])];
+  std::vector<Eigen::Vector3f> pts(g.index.size());
+  for (size_t k = 0; k < g.index.size(); ++k) pts[k] = cloud.xyz[g.index[k]];
+  const std::vector<uint32_t> size = cell_cluster_sizes(pts, conn.cell);
   for (size_t k = 0; k < g.index.size(); ++k)
-    if (comp_size[uf.find(point_cell[k])] < conn.min_points) {
+    if (size[k] < uint32_t(std::max(0, conn.min_points))) {
       g.drop(k);
       ++rep.ground_small;
     }

@@ -27,6 +27,8 @@ double occupied_cell_density(const PointCloud& cloud, double cell) {
   return double(cloud.size()) / (double(occupied.size()) * cell * cell);
 }
 
+double point_spacing(const PointCloud& cloud) { return 1.0 / std::sqrt(occupied_cell_density(cloud, 5.0)); }
+
 bool wants_whole_cloud_pmf(const GroundHybridConfig& cfg, uint64_t points, const Eigen::Vector3d& bmin,
                            const Eigen::Vector3d& bmax, double mxy) {
   if (!cfg.enabled) return false;

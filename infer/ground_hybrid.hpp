@@ -100,6 +100,9 @@ struct GroundHybridConfig {
 
 // Points per m^2 of the occupied `cell` x `cell` m cells of a cloud in metres (0 when empty).
 double occupied_cell_density(const PointCloud& cloud, double cell);
+// The point spacing the sparse-aware steps scale their radii by: 1 / sqrt(occupied_cell_density(cloud, 5 m));
+// +infinity when the cloud is empty.
+double point_spacing(const PointCloud& cloud);
 
 // The agreement gate's statistic: the fraction of the labelled points the filter calls ground
 // (pmf[i] = 1) that pl does not call ground (0 when the filter calls none ground).

@@ -6,7 +6,8 @@
 // terrain sinks the tile's DTM around it (the hag feature). On regions/pyrenees (894 such points
 // among 37.8k, truth classes 1 and 65) model G then calls most ground tree.
 //
-// Points are clustered over cubic cells of side r (occupied cells that touch, 26-connected, form a
+// Points are clustered over cubic cells of side r (data/geom/neighbors.hpp cell_cluster_sizes, the
+// clusters of the ground-components step too: occupied cells that touch, 26-connected, form a
 // cluster: points less than r apart always share one, points more than 2 sqrt(3) r apart never link
 // directly), with
 //   r = max(min_radius, radius_spacing x point spacing),

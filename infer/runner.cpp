@@ -304,46 +304,62 @@ std::vector<std::array<int, 2>> tiles_to_segment(const TileBucketer& buckets, co
 }
 
 // The tile's voxels from its points but those `skip` marks (isolated points; empty: none), whose
-// pv is -1.
+// pv is -1. Without skipped points the returns and colours are read in place.
 VoxelTile voxelize_batch(const TileBatch& tb, const RunPlan& plan, const ColourScale& col,
                          const std::vector<uint8_t>& skip, std::vector<int32_t>& pv) {
   const size_t n = tb.cloud.size();
-  std::vector<uint32_t> kept;
-  kept.reserve(n);
-  for (size_t i = 0; i < n; ++i)
-    if (skip.empty() || !skip[i]) kept.push_back(uint32_t(i));
-  const size_t m = kept.size();
+  const bool subset = !skip.empty();
+  std::vector<uint32_t> kept;  // the voxelized points, when some are skipped
+  if (subset)
+    for (size_t i = 0; i < n; ++i)
+      if (!skip[i]) kept.push_back(uint32_t(i));
+  const size_t m = subset ? kept.size() : n;
+  auto src = [&](size_t k) { return subset ? size_t(kept[k]) : k; };
   std::vector<float> x(m), y(m), z(m);
-  std::vector<uint8_t> ret;
-  std::vector<std::array<uint16_t, 3>> rgb;
   for (size_t k = 0; k < m; ++k) {
-    x[k] = tb.cloud.xyz[kept[k]].x();
-    y[k] = tb.cloud.xyz[kept[k]].y();
-    z[k] = tb.cloud.xyz[kept[k]].z();
+    const auto& p = tb.cloud.xyz[src(k)];
+    x[k] = p.x();
+    y[k] = p.y();
+    z[k] = p.z();
   }
   TilePoints tp;
   tp.n = m;
   tp.x = x.data();
   tp.y = y.data();
   tp.z = z.data();
+  std::vector<uint8_t> ret;
+  std::vector<std::array<uint16_t, 3>> rgb;
   if (!tb.ret.empty()) {
-    ret.resize(m);
-    for (size_t k = 0; k < m; ++k) ret[k] = tb.ret[kept[k]];
-    tp.returns = ret.data();
+    if (subset)
+      for (uint32_t i : kept) ret.push_back(tb.ret[i]);
+    tp.returns = subset ? ret.data() : tb.ret.data();
   }
   if (col.any && !tb.cloud.rgb.empty()) {
-    rgb.resize(m);
-    for (size_t k = 0; k < m; ++k) rgb[k] = tb.cloud.rgb[kept[k]];
-    tp.rgb = rgb.data();
+    if (subset)
+      for (uint32_t i : kept) rgb.push_back(tb.cloud.rgb[i]);
+    tp.rgb = subset ? rgb.data() : tb.cloud.rgb.data();
     tp.rgb_scale = col.vox;
   }
   std::vector<int32_t> kept_pv;
-  VoxelTile vt = voxelize_points(tp, plan.vcfg, plan.tiling.core_min(tb.ix, tb.iy), plan.z_ref, &kept_pv);
-  pv.assign(n, -1);
-  for (size_t k = 0; k < m; ++k) pv[kept[k]] = kept_pv[k];
+  VoxelTile vt =
+      voxelize_points(tp, plan.vcfg, plan.tiling.core_min(tb.ix, tb.iy), plan.z_ref, subset ? &kept_pv : &pv);
+  if (subset) {
+    pv.assign(n, -1);
+    for (size_t k = 0; k < m; ++k) pv[kept[k]] = kept_pv[k];
+  }
   vt.tile_ix = tb.ix;
   vt.tile_iy = tb.iy;
   return vt;
+}
+
+// The points of a tile the noise step sets aside (infer/noise_points.hpp); empty when the step is off
+// or sets nothing aside, and when every point would be (they are then left to the model).
+std::vector<uint8_t> stray_points(const TileBatch& tb, const NoiseConfig& cfg) {
+  if (!cfg.enabled) return {};
+  std::vector<uint8_t> iso = isolated_points(tb.cloud, cfg);
+  const auto k = std::count(iso.begin(), iso.end(), uint8_t(1));
+  if (k == 0 || size_t(k) == iso.size()) iso.clear();
+  return iso;
 }
 
 // Voxel probabilities back to the points (kIgnore outside every voxel).
@@ -396,9 +412,7 @@ GroupStats segment_group(TileBucketer& buckets, const std::vector<std::array<int
   for (const auto& t : tiles) {
     tbs.push_back(buckets.load(t[0], t[1]));
     const double ta = thread_cpu();
-    isolated.push_back(cfg.noise.enabled ? isolated_points(tbs.back().cloud, cfg.noise) : std::vector<uint8_t>());
-    if (std::count(isolated.back().begin(), isolated.back().end(), 1) == std::ptrdiff_t(tbs.back().cloud.size()))
-      isolated.back().clear();  // nothing but isolated points: leave them to the model
+    isolated.push_back(stray_points(tbs.back(), cfg.noise));
     for (size_t i = 0; i < isolated.back().size(); ++i) st.isolated += isolated.back()[i] && tbs.back().core[i];
     pvs.emplace_back();
     vts.push_back(voxelize_batch(tbs.back(), plan, col, isolated.back(), pvs.back()));

@@ -1,7 +1,10 @@
 #include "data/geom/neighbors.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <numeric>
+#include <unordered_map>
 
 #include "data/core/error.hpp"
 
@@ -202,6 +205,54 @@ void NeighborSearch::knn(const Eigen::Vector3f& q, size_t k, std::vector<uint32_
     out.push_back(e.second);
     if (d2) d2->push_back(e.first);
   }
+}
+
+namespace {
+struct UnionFind {
+  std::vector<uint32_t> p;
+  explicit UnionFind(size_t n) : p(n) { std::iota(p.begin(), p.end(), 0u); }
+  uint32_t find(uint32_t a) {
+    while (p[a] != a) a = p[a] = p[p[a]];
+    return a;
+  }
+  void unite(uint32_t a, uint32_t b) {
+    a = find(a);
+    b = find(b);
+    if (a != b) p[a] = b;
+  }
+};
+uint64_t cluster_cell_key(int x, int y, int z) {
+  const uint64_t o = 1u << 20;
+  return ((uint64_t(x + o) & 0x1FFFFF) << 42) | ((uint64_t(y + o) & 0x1FFFFF) << 21) | (uint64_t(z + o) & 0x1FFFFF);
+}
+}  // namespace
+
+std::vector<uint32_t> cell_cluster_sizes(const std::vector<Eigen::Vector3f>& points, double cell) {
+  std::unordered_map<uint64_t, uint32_t> cell_of;
+  cell_of.reserve(points.size() / 4 + 16);
+  std::vector<std::array<int, 3>> cells;
+  std::vector<uint32_t> point_cell(points.size());
+  for (size_t k = 0; k < points.size(); ++k) {
+    const auto& p = points[k];
+    const int cx = int(std::floor(p.x() / cell)), cy = int(std::floor(p.y() / cell)), cz = int(std::floor(p.z() / cell));
+    auto [it, inserted] = cell_of.emplace(cluster_cell_key(cx, cy, cz), uint32_t(cells.size()));
+    if (inserted) cells.push_back({cx, cy, cz});
+    point_cell[k] = it->second;
+  }
+  UnionFind uf(cells.size());
+  for (size_t c = 0; c < cells.size(); ++c)
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          if (!dx && !dy && !dz) continue;
+          auto it = cell_of.find(cluster_cell_key(cells[c][0] + dx, cells[c][1] + dy, cells[c][2] + dz));
+          if (it != cell_of.end()) uf.unite(uint32_t(c), it->second);
+        }
+  std::vector<uint32_t> cluster_points(cells.size(), 0);
+  for (uint32_t c : point_cell) ++cluster_points[uf.find(c)];
+  std::vector<uint32_t> sizes(points.size());
+  for (size_t k = 0; k < points.size(); ++k) sizes[k] = cluster_points[uf.find(point_cell[k])];
+  return sizes;
 }
 
 }  // namespace terraseg

@@ -31,6 +31,11 @@ namespace terraseg {
 std::vector<Eigen::Vector3f> metric_points(const PointCloud& cloud);
 std::vector<Eigen::Vector3f> metric_points(const PointCloud& cloud, const std::vector<uint32_t>& indices);
 
+// Clusters over cubic cells of side `cell` (metres if the points are): occupied cells that touch
+// (26-connected) form one cluster, so points less than `cell` apart always share one. Per point, the
+// number of points in its cluster.
+std::vector<uint32_t> cell_cluster_sizes(const std::vector<Eigen::Vector3f>& points, double cell);
+
 enum class SearchBackend { kdtree, voxel_hash };
 // "kdtree", "voxel_hash", "auto" (-> voxel_hash); throws terraseg::Error otherwise.
 SearchBackend parse_backend(const std::string& name);

@@ -163,7 +163,7 @@ struct SynthScene::Impl {
   // terrain
   double ta[3], tl[3], tp[3], tdir[3];
   static constexpr int kRough = 4;  // ridged short waves of terrain_roughness
-  double ra[kRough] = {}, rl[kRough] = {1, 1, 1, 1}, rp[kRough] = {}, rdir[kRough] = {};
+  double ra[kRough] = {}, rl[kRough] = {}, rp[kRough] = {}, rdir[kRough] = {};  // all 0: no roughness
   // streets: centre lines and widths (x = const roads, y = const roads)
   std::vector<double> road_x, road_wx, road_y, road_wy;
   std::vector<std::array<double, 4>> plazas;  // x0 y0 x1 y1 (paved)
@@ -183,10 +183,11 @@ struct SynthScene::Impl {
       double d = std::cos(tdir[k]) * x + std::sin(tdir[k]) * y;
       z += ta[k] * std::sin(2 * kPi * d / tl[k] + tp[k]);
     }
-    for (int k = 0; k < kRough && ra[0] != 0; ++k) {  // creased crests and valleys: steep rock faces
-      double d = std::cos(rdir[k]) * x + std::sin(rdir[k]) * y;
-      z += ra[k] * (1 - 2 * std::fabs(std::sin(kPi * d / rl[k] + rp[k])));
-    }
+    if (cfg.terrain_roughness > 0)
+      for (int k = 0; k < kRough; ++k) {  // creased crests and valleys: steep rock faces
+        double d = std::cos(rdir[k]) * x + std::sin(rdir[k]) * y;
+        z += ra[k] * (1 - 2 * std::fabs(std::sin(kPi * d / rl[k] + rp[k])));
+      }
     return z;
   }
   // distance to nearest road edge: negative inside a road
