@@ -178,6 +178,18 @@ post:
     sigma_pos: 2
     # colour std-dev of the kernel (8-bit units)
     sigma_colour: 12
+  # step 4: building -> tree among multi-return pulses on sparse tiles (needs return numbers)
+  sparse_vegetation:
+    # on sparse tiles, building points whose nearest non-ground points are mostly one of several returns become tree
+    enabled: true
+    # pts/m^2 (points per m^2 of the occupied cells of side `cell` of the whole file; of the tile in catalogs): only sparser inputs are changed
+    max_density: 5
+    # metres: occupancy cells of the density measurement
+    cell: 10
+    # nearest non-ground points (the point itself included) whose returns are counted
+    neighbors: 16
+    # fraction of those neighbours that must be one of several returns for a building point to become tree
+    min_multi_return: 0.5
 # ASPRS codes written per class (out_*); input codes are not used
 classes:
   # ASPRS codes that are ground

@@ -30,6 +30,9 @@ declare -A SET=(
   [floating_max_height_1]="--set post.ground_components.max_height=1"
   [noise_single]="--set noise.max_cluster=1"
   [noise_cluster_8]="--set noise.max_cluster=8"
+  [tta_2]="--set tta=2"
+  [tta_4]="--set tta=4"
+  [tta_8]="--set tta=8"
 )
 VARIANTS=${VARIANTS:-"default density_off density_max_4 floating_slope_0.5"}
 FROM=$(cd "$FOLDS_FROM" && pwd)

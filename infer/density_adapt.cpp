@@ -17,10 +17,8 @@ double voxel_scale_for(double density, const DensityAdaptConfig& cfg) {
   return std::clamp(s, 1.0, cfg.max_scale);
 }
 
-namespace {
-// Points per m^2 of the occupied cells of a grid over the bounds (one streamed pass).
-double occupied_density(PointReader& reader, const Eigen::Vector3d& bmin, const Eigen::Vector3d& bmax, double mxy,
-                        double cell, size_t chunk_points) {
+double stream_occupied_density(PointReader& reader, const Eigen::Vector3d& bmin, const Eigen::Vector3d& bmax,
+                               double mxy, double cell, size_t chunk_points) {
   const double cu = cell / mxy;  // cell in input units
   const int64_t nx = std::max<int64_t>(1, int64_t(std::floor((bmax.x() - bmin.x()) / cu)) + 1);
   const int64_t ny = std::max<int64_t>(1, int64_t(std::floor((bmax.y() - bmin.y()) / cu)) + 1);
@@ -41,7 +39,6 @@ double occupied_density(PointReader& reader, const Eigen::Vector3d& bmin, const 
   reader.rewind();
   return cells ? double(points) / (double(cells) * cell * cell) : 0.0;
 }
-}  // namespace
 
 DensityAdapt adapt_voxel_size(PointReader& reader, const CloudHeader& hdr, const Eigen::Vector3d& bmin,
                               const Eigen::Vector3d& bmax, double mxy, const DensityAdaptConfig& cfg,
@@ -55,7 +52,7 @@ DensityAdapt adapt_voxel_size(PointReader& reader, const CloudHeader& hdr, const
     return d;
   }
   if (d.bbox_density >= cfg.reference_density) return d;
-  d.density = occupied_density(reader, bmin, bmax, mxy, cfg.cell, chunk_points);
+  d.density = stream_occupied_density(reader, bmin, bmax, mxy, cfg.cell, chunk_points);
   d.measured = true;
   d.scale = voxel_scale_for(d.density, cfg);
   if (d.scale != 1.0 && trained_scales.size() < 2) {  // trained at one grid: other grids are not what it learned

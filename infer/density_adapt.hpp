@@ -60,6 +60,10 @@ struct DensityAdapt {
   bool single_scale_checkpoint = false;  // a scale was measured but the checkpoint knows one grid only
 };
 
+// Points per m^2 of the occupied `cell` x `cell` m cells of a grid over the bounds (in input units;
+// mxy: metres per horizontal unit): one streamed pass, then the reader is rewound.
+double stream_occupied_density(PointReader& reader, const Eigen::Vector3d& bmin, const Eigen::Vector3d& bmax,
+                               double mxy, double cell, size_t chunk_points);
 // The scale for a density (pure; see the header comment).
 double voxel_scale_for(double density, const DensityAdaptConfig& cfg);
 

@@ -51,6 +51,9 @@ void PostprocessReport::add(const PostprocessReport& o) {
   seconds_refine += o.seconds_refine;
   seconds_crf += o.seconds_crf;
   seconds_clean += o.seconds_clean;
+  sparse_to_tree += o.sparse_to_tree;
+  sparse_tiles += o.sparse_tiles;
+  seconds_sparse += o.seconds_sparse;
 }
 
 namespace {
@@ -172,6 +175,13 @@ PostprocessReport postprocess(const PointCloud& cloud, bool use_rgb, double rgb_
       rep.clean_changed = building_clean(cloud, rgb_scale, pl, cfg.building_clean, &rep.clean_region);
       rep.seconds_clean = thread_cpu_seconds() - t0;
     }
+  }
+  if (cfg.sparse_vegetation.enabled) {
+    const double t0 = thread_cpu_seconds();
+    const SparseVegetationReport r = sparse_vegetation(cloud, returns, pl, cfg.sparse_vegetation);
+    rep.sparse_to_tree = r.to_tree;
+    rep.sparse_tiles = r.ran ? 1 : 0;
+    rep.seconds_sparse = thread_cpu_seconds() - t0;
   }
   return rep;
 }

@@ -18,6 +18,9 @@
 //   3. building_clean: local CRF over the building/tree interface with a
 //      strong colour kernel, gathering points near segmented buildings that
 //      have a similar colour. Skipped (and reported) without RGB.
+//   4. sparse_vegetation: on sparse tiles with return information, building
+//      points among mostly multi-return pulses become tree
+//      (infer/sparse_vegetation.hpp).
 #pragma once
 #include <cstdint>
 #include <string>
@@ -29,6 +32,7 @@
 #include "infer/building_refine.hpp"
 #include "infer/crf.hpp"
 #include "infer/ground_hybrid.hpp"
+#include "infer/sparse_vegetation.hpp"
 
 namespace terraseg {
 
@@ -140,6 +144,7 @@ struct PostprocessConfig {
   BuildingRefineConfig building_refine;
   CrfConfig crf;
   BuildingCleanConfig building_clean;
+  SparseVegetationConfig sparse_vegetation;
   template <class V>
   void visit(V& v) {
     v.section("ground_hybrid", ground_hybrid, "step 0: classical ground filter combined with model G on sparse tiles");
@@ -148,6 +153,8 @@ struct PostprocessConfig {
               "step 1b: building/tree refinement from planar roof segments and multi-return scatter");
     v.section("crf", crf, "step 2: fully connected CRF smoothing of building/tree");
     v.section("building_clean", building_clean, "step 3: building cleaning by colour (needs RGB)");
+    v.section("sparse_vegetation", sparse_vegetation,
+              "step 4: building -> tree among multi-return pulses on sparse tiles (needs return numbers)");
   }
 };
 
@@ -161,7 +168,9 @@ struct PostprocessReport {
   uint64_t clean_changed = 0;
   uint64_t clean_region = 0;                        // points in the local CRFs
   bool clean_skipped_no_rgb = false;
-  double seconds_hybrid = 0, seconds_ground = 0, seconds_refine = 0, seconds_crf = 0, seconds_clean = 0;
+  uint64_t sparse_to_tree = 0, sparse_tiles = 0;   // step 4: points building -> tree, tiles it ran on
+  double seconds_hybrid = 0, seconds_ground = 0, seconds_refine = 0, seconds_crf = 0, seconds_clean = 0,
+         seconds_sparse = 0;
   void add(const PostprocessReport& o);
 };
 
@@ -184,7 +193,7 @@ double thread_cpu_seconds();
 // All enabled steps in order. use_rgb: the input has real colour;
 // rgb_scale converts stored rgb to 0..255 (1 for 8-bit data, 255/65535 for 16-bit).
 // whole_ground: the whole cloud's PMF raster for step 0 (ground_hybrid.hpp), or null.
-// returns: per point return bits for step 1b (data/tiles/voxel.hpp return_bits), or null.
+// returns: per point return bits for steps 1b and 4 (data/tiles/voxel.hpp return_bits), or null.
 PostprocessReport postprocess(const PointCloud& cloud, bool use_rgb, double rgb_scale, PointLabels& pl,
                               const PostprocessConfig& cfg, const PmfRaster* whole_ground = nullptr,
                               const std::vector<uint8_t>* returns = nullptr);

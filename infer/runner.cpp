@@ -68,7 +68,7 @@ std::string InferReport::summary() const {
     << " pts/s): pass1 read+bucket " << seconds_bucket << " s, write " << seconds_write << " s\n";
   s << "cpu-seconds per step: features+voxelize " << seconds_voxelize << ", model " << seconds_model
     << ", post-processing " << seconds_post << " (hybrid " << post.seconds_hybrid << ", ground " << post.seconds_ground << ", refine " << post.seconds_refine << ", crf " << post.seconds_crf
-    << ", clean " << post.seconds_clean << ")\n";
+    << ", clean " << post.seconds_clean << ", sparse vegetation " << post.seconds_sparse << ")\n";
   s << "voxel size x" << density.scale << " (" << density.bbox_density << " pts/m^2 of the bounding box"
     << (density.measured ? ", " + std::to_string(density.density) + " of occupied cells" : std::string())
     << (density.single_scale_checkpoint ? "; not adapted: the checkpoint was trained at one voxel size" : "") << ")\n";
@@ -81,6 +81,8 @@ std::string InferReport::summary() const {
     << (post.clean_skipped_no_rgb ? std::string("skipped (no RGB)")
                                   : "changed " + std::to_string(post.clean_changed) + " of " +
                                         std::to_string(post.clean_region) + " region points")
+    << ", sparse vegetation ->tree " << post.sparse_to_tree << " (tiles " << post.sparse_tiles
+    << (sparse_density >= 0 ? ", file " + std::to_string(sparse_density) + " pts/m^2" : std::string()) << ")"
     << "\n";
   if (context_read > 0)
     s << "catalog context: " << context_read << " points read from neighbouring files in " << seconds_context
@@ -202,6 +204,17 @@ RunPlan plan_run(const std::string& input, PointReader& reader, const Hierarchy&
       rep.hybrid_density = w.density;
       hybrid.enabled = w.density >= hybrid.min_density;  // too sparse: every tile is left to model G
       if (hybrid.enabled) plan.whole_ground = std::make_shared<const PmfRaster>(std::move(w.raster));
+    }
+    SparseVegetationConfig& veg = plan.post.sparse_vegetation;
+    if (veg.enabled) {  // the whole file's density (post step 4): one streamed pass unless already measured
+      if (rep.density.bbox_density >= veg.max_density)
+        veg.input_density = rep.density.bbox_density;  // the occupied density is never below it
+      else if (rep.density.measured && cfg.density.cell == veg.cell)
+        veg.input_density = rep.density.density;
+      else
+        veg.input_density =
+            stream_occupied_density(reader, bmin, bmax, plan.mxy, veg.cell, size_t(cfg.chunk_points));
+      rep.sparse_density = veg.input_density;
     }
   }
   if (scope) {

@@ -115,6 +115,7 @@ struct InferReport {
   double xy_metres_per_unit = 1, z_metres_per_unit = 1;
   DensityAdapt density;             // measured density and the voxel size multiplier used
   double hybrid_density = -1;       // post step 0: the file's pts/m^2 of occupied 5 m cells (-1 = not measured)
+  double sparse_density = -1;       // post step 4: the file's pts/m^2 of occupied cells (-1 = per tile / off)
   std::string summary() const;  // multi-line, human readable
 };
 
