@@ -4,8 +4,8 @@
 // has almost no shape to tell them apart, and its building/tree split on such data changes with the
 // training seed (regions/pyrenees at 0.05 pts/m² of its bounding box: 0.869 with the seed-1 fold
 // model, 0.665 with seed 2, most of its trees called building). The pulse is still telling: one of
-// several returns comes from something the laser partly went through. On the shared data 44-99% of
-// the tree points are one of several returns and 9-22% of the building points
+// several returns comes from something the laser partly went through. On the shared data 40-99% of
+// the tree points are one of several returns and 0-22% of the building points
 // (experiments/logs/cross_region_sparse_vegetation.md).
 //
 // So, on an input below max_density (points per m² of its occupied cells of side `cell`: the whole
