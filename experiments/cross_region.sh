@@ -27,7 +27,8 @@
 #     copies thinned down to 0.5%; sparse units 1 rotation): the checkpoint records voxel_scales [1, 2, 4], what infer's density adaptation
 #     (infer/density_adapt.hpp) needs to voxelize sparse files coarser;
 #   - CONFIG (experiments/recipe.yaml): the pillar2d G/S of pretrain.yaml, class-balanced loss
-#     (inv_sqrt), colour- and return-blind (features absent from much of the data are not used);
+#     (inv_sqrt), colour-blind, return-aware (return features dropped on a fifth of the tiles);
+#     experiments/recipe_return_blind.yaml is the return-blind recipe of the earlier runs;
 #   - last epoch, no selection on any tile.
 # Env:
 #   EPOCHS, TILES   per-fold training budget: EPOCHS epochs of at most TILES random tiles
