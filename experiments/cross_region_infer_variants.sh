@@ -33,6 +33,11 @@ declare -A SET=(
   [tta_2]="--set tta=2"
   [tta_4]="--set tta=4"
   [tta_8]="--set tta=8"
+  [tile_xy_128]="--set tile_xy=128"
+  [sparse_vegetation_off]="--set post.sparse_vegetation.enabled=false"
+  [floating_p_max_0.5]="--set post.ground_components.floating_p_max=0.5"
+  [max_height_0.3]="--set post.ground_components.max_height=0.3"
+  [reference_density_3]="--set density.reference_density=3"
 )
 VARIANTS=${VARIANTS:-"default density_off density_max_4 floating_slope_0.5"}
 FROM=$(cd "$FOLDS_FROM" && pwd)

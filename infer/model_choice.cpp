@@ -14,13 +14,13 @@ namespace terraseg {
 InputLook look_at_input(const std::string& path, uint64_t max_points) {
   InputLook look;
   auto reader = open_reader(path);
-  const bool rgb = reader->header().has_rgb;
+  if (!reader->header().has_rgb) return look;  // no colour: nothing else decides (multi_return is not looked for)
   PointCloud chunk;
   uint64_t seen = 0;
-  while (seen < max_points && ((rgb && !look.colour) || !look.multi_return)) {
+  while (seen < max_points && (!look.colour || !look.multi_return)) {
     const size_t n = reader->read(chunk, size_t(std::min<uint64_t>(max_points - seen, 262144)));
     if (n == 0) break;
-    look.colour = look.colour || (rgb && chunk.rgb_nonzero());
+    look.colour = look.colour || chunk.rgb_nonzero();
     look.multi_return = look.multi_return || std::any_of(chunk.number_of_returns.begin(),
                                                          chunk.number_of_returns.end(), [](uint8_t r) { return r > 1; });
     seen += n;

@@ -43,7 +43,7 @@ struct ModelChoiceConfig {
 // What auto looks at among the first `max_points` points of `path`.
 struct InputLook {
   bool colour = false;        // RGB fields, and one point with non-zero colour
-  bool multi_return = false;  // one point whose pulse has several returns (LiDAR)
+  bool multi_return = false;  // one point whose pulse has several returns (LiDAR); looked for only with RGB fields
 };
 InputLook look_at_input(const std::string& path, uint64_t max_points);
 // look_at_input(path, max_points).colour.

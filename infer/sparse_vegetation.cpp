@@ -1,7 +1,6 @@
 #include "infer/sparse_vegetation.hpp"
 
 #include <algorithm>
-#include <cmath>
 
 #include "data/core/classes.hpp"
 #include "data/geom/neighbors.hpp"
@@ -33,20 +32,20 @@ SparseVegetationReport sparse_vegetation(const PointCloud& cloud, const std::vec
   const size_t k = std::min(size_t(cfg.neighbors), non_ground.size());
   std::vector<size_t> nb(k);
   std::vector<float> d2(k);
-  std::vector<std::pair<uint32_t, float>> to_tree;  // point, fraction of multi-return neighbours
+  // The counts read only the returns of the non-ground set fixed above, so relabelling in place
+  // decides every point as if from the labels before the step.
   for (size_t j = 0; j < index.size(); ++j) {
-    if (pl.label[index[j]] != kBuilding) continue;
+    const uint32_t i = index[j];
+    if (pl.label[i] != kBuilding) continue;
     const size_t found = tree.knn(non_ground[j], k, nb.data(), d2.data());
     size_t multi = 0;
     for (size_t q = 0; q < found; ++q) multi += ((*returns)[index[nb[q]]] & kMultiReturn) ? 1 : 0;
     const double f = found ? double(multi) / double(found) : 0.0;
-    if (f >= cfg.min_multi_return) to_tree.emplace_back(index[j], float(f));
-  }
-  for (const auto& [i, f] : to_tree) {
+    if (f < cfg.min_multi_return) continue;
     pl.label[i] = kTree;
-    if (!pl.p_building.empty()) pl.p_building[i] = std::min(pl.p_building[i], std::min(1.0f - f, 0.49f));
+    if (!pl.p_building.empty()) pl.p_building[i] = std::min(pl.p_building[i], std::min(1.0f - float(f), 0.49f));
+    ++rep.to_tree;
   }
-  rep.to_tree = to_tree.size();
   return rep;
 }
 
